@@ -1,0 +1,3 @@
+"""leglab: an interactive lab for legged-robot locomotion learning."""
+
+__version__ = "0.1.0"

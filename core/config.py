@@ -1,0 +1,114 @@
+"""Typed configuration of the velocity task (mjlab style: fields carry units in their docstrings)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+ACTIONS = ("instruction", "joint")
+
+
+@dataclass
+class CommandCfg:
+    vx: tuple[float, float] = (-1.0, 1.0)
+    """forward velocity command range [m/s]"""
+    vy: tuple[float, float] = (-0.5, 0.5)
+    """lateral velocity command range [m/s]"""
+    yaw: tuple[float, float] = (-1.0, 1.0)
+    """yaw-rate command range [rad/s]"""
+    period_scale: tuple[float, float] = (0.7, 1.4)
+    """gait period multiplier range (motion adaption)"""
+    amplitude_scale: tuple[float, float] = (0.7, 1.5)
+    """feedforward amplitude multiplier range (motion adaption)"""
+    resample_s: float = 10.0
+    """time between command resamples [s]"""
+    standing_fraction: float = 0.1
+    """fraction of resamples that command zero velocity"""
+
+
+@dataclass
+class ActionCfg:
+    kind: str = "instruction"
+    """'instruction': a = q0 + a_ff(phase) + k_b·tanh(u); 'joint': a = q0 + scale·u"""
+    bound: float = 0.3
+    """k_b, the bound on the learned feedback of the instruction action [rad]"""
+    joint_scale: float = 0.25
+    """scale of the joint action [rad per unit]"""
+    period: float = 0.5
+    """nominal gait period T [s] (2 Hz)"""
+    amplitude: float = 0.25
+    """nominal feedforward thigh flexion at peak swing [rad]"""
+
+
+@dataclass
+class RewardCfg:
+    weights: dict[str, float] = field(
+        default_factory=lambda: {
+            # seed 003, Table III
+            "track_lin_vel_xy_exp": 1.5,
+            "track_ang_vel_z_exp": 0.75,
+            "feet_air_time": 0.01,
+            "flat_orientation_l2": -2.5,
+            "ang_vel_xy_l2": -0.01,
+            "action_rate_l2": -0.005,
+            # the usual regularisers (legged_gym's scales)
+            "lin_vel_z_l2": -2.0,
+            "torques_l2": -1e-5,
+            "dof_acc_l2": -2.5e-7,
+            "collision": -1.0,
+        }
+    )
+    """reward term name (a function in core.rewards) → weight; each term is multiplied by the env dt"""
+    tracking_sigma: float = 0.25
+    """σ² of the exponential tracking kernels [(m/s)²]"""
+    air_time_target: float = 0.5
+    """the air time that feet_air_time rewards beyond [s]"""
+
+
+@dataclass
+class EnvCfg:
+    robot: str = "quadruped"
+    """robot id (see leglab.robots.ROBOTS)"""
+    gait: str = "trot"
+    """gait id (see leglab.core.gaits.GAITS)"""
+    num_envs: int = 512
+    """number of parallel worlds"""
+    decimation: int = 4
+    """physics steps per policy step; env dt = physics dt (5 ms) × decimation"""
+    episode_s: float = 20.0
+    """episode length before a time-out [s]"""
+    max_tilt_cos: float = 0.5
+    """terminate when the trunk's up-axis z falls below this (60° tilt)"""
+    min_height: float = 0.12
+    """terminate when the trunk falls below this height [m]"""
+    friction: tuple[float, float] = (0.4, 1.25)
+    """per-world foot friction range (domain randomisation)"""
+    seed: int = 0
+    """random seed for resets and commands"""
+    nthread: int = 0
+    """physics threads; 0 uses all cores"""
+    commands: CommandCfg = field(default_factory=CommandCfg)
+    action: ActionCfg = field(default_factory=ActionCfg)
+    rewards: RewardCfg = field(default_factory=RewardCfg)
+
+    def validate(self) -> None:
+        from ..robots import get_robot
+        from .gaits import get_gait
+
+        get_robot(self.robot)
+        get_gait(self.gait)
+        if self.action.kind not in ACTIONS:
+            raise ValueError(f"unknown action {self.action.kind!r}; valid actions: {', '.join(ACTIONS)}")
+        if self.num_envs <= 0:
+            raise ValueError(f"num_envs must be positive, got {self.num_envs}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_dict(d: dict) -> EnvCfg:
+        d = dict(d)
+        cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
+        act = ActionCfg(**d.pop("action"))
+        rew = RewardCfg(**d.pop("rewards"))
+        d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        return EnvCfg(**d, commands=cmd, action=act, rewards=rew)

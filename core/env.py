@@ -1,0 +1,252 @@
+"""The velocity-tracking task as an rsl_rl VecEnv over a BatchSim.
+
+One `step`: actions → joint targets → physics → state → rewards → terminations → resets → observations.
+Everything is numpy on the CPU; tensors are made once per step at the boundary.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from ..robots import get_robot
+from . import gaits
+from .commands import VelocityCommand
+from .config import EnvCfg
+from .rewards import get_term
+from .sim import BatchSim
+
+
+def projected_gravity(quat: np.ndarray) -> np.ndarray:
+    """Gravity direction in the body frame, from MuJoCo wxyz quaternions (N, 4)."""
+    w, x, y, z = quat.T
+    return -np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+
+
+class VelocityEnv(VecEnv):
+    def __init__(self, cfg: EnvCfg, device: str = "cpu"):
+        cfg.validate()
+        self.cfg = cfg
+        self.device = device
+        self.robot = get_robot(cfg.robot)
+        self.sim = BatchSim(self.robot, cfg.num_envs, cfg.decimation, cfg.nthread)
+        self.num_envs = cfg.num_envs
+        self.num_actions = self.robot.num_joints
+        self.dt = self.sim.dt
+        self.max_episode_length = int(round(cfg.episode_s / self.dt))
+        self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.rng)
+        self.gait_offsets, self.gait_duty = gaits.gait_tables()
+
+        m = self.sim.model
+        self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
+        self.q_low = m.jnt_range[1:, 0].astype(np.float32)
+        self.q_high = m.jnt_range[1:, 1].astype(np.float32)
+        self.foot_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.foot_sensors])
+        self.trunk_idx = self.sim.sensor(self.robot.trunk_sensor)
+        self.undesired_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.undesired_contact_sensors])
+        self.gyro_idx = self.sim.sensor("gyro")
+        self.linvel_idx = self.sim.sensor("local_linvel")
+        self.reward_terms = [(n, get_term(n), w * self.dt) for n, w in cfg.rewards.weights.items() if w != 0.0]
+
+        # domain randomisation: foot friction per world (feet have priority, so theirs is used)
+        foot_geoms = [mujoco_id(m, "geom", s) for s in self.robot.foot_sites]
+        fr = self.sim.batch.expand("geom_friction")
+        self.friction = self.rng.uniform(*cfg.friction, self.num_envs).astype(np.float32)
+        for g in foot_geoms:
+            fr[:, g, 0] = self.friction
+
+        n = self.num_envs
+        self.clock = self.rng.random(n).astype(np.float32)
+        self.u = np.zeros((n, 12), np.float32)
+        self.feedback = np.zeros((n, 12), np.float32)
+        self.last_feedback = np.zeros((n, 12), np.float32)
+        self.last_dq = np.zeros((n, 12), np.float32)
+        self.air_time = np.zeros((n, 4), np.float32)
+        self.last_air_time = np.zeros((n, 4), np.float32)
+        self.first_contact = np.zeros((n, 4), bool)
+        self.episode_sums = {name: np.zeros(n, np.float32) for name, _, _ in self.reward_terms}
+        self.unstable_count = 0
+        self.step_listeners: list[Callable[[VelocityEnv], None]] = []
+        """called after every step with the env (the frame stream subscribes here)"""
+        self.last_rewards: dict[str, np.ndarray] = {}
+        self._compute_phase()
+        self.reset_worlds(np.arange(n))
+        self.command.sample(np.arange(n))
+        self._read_state()
+        self._obs = self._observations()
+
+    # -- the gait clock and the feedforward --------------------------------------------------------
+    @property
+    def period(self) -> np.ndarray:
+        return self.cfg.action.period * self.command.period_scale
+
+    def _compute_phase(self) -> None:
+        g = self.command.gait_idx
+        self.phase = gaits.leg_phases(self.clock, self.gait_offsets[g])
+        self.duty = self.gait_duty[g]
+        self.desired_contacts = gaits.desired_contact(self.phase, self.duty)
+        amp = self.cfg.action.amplitude * self.command.amplitude_scale
+        self.a_ff = gaits.feedforward(self.phase, self.duty, amp, self.robot.swing_dirs)
+
+    def joint_targets(self, u: np.ndarray) -> np.ndarray:
+        """Map the policy output u (N, 12) to PD targets; sets `feedback`, the learned part [rad]."""
+        a = self.cfg.action
+        if a.kind == "instruction":
+            self.feedback = a.bound * np.tanh(u)
+            target = self.q0 + self.a_ff + self.feedback
+        else:
+            self.feedback = a.joint_scale * np.clip(u, -10.0, 10.0)
+            target = self.q0 + self.feedback
+        return np.clip(target, self.q_low, self.q_high)
+
+    # -- VecEnv ------------------------------------------------------------------------------------
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        u = actions.detach().cpu().numpy().astype(np.float32, copy=False)
+        if u.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must have shape {(self.num_envs, self.num_actions)}, got {u.shape}")
+        u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
+        self.last_feedback = self.feedback
+        self.u = u
+        self.sim.ctrl[:] = self.joint_targets(u)
+        unstable = self.sim.step()
+
+        self.clock = np.mod(self.clock + self.dt / self.period, 1.0).astype(np.float32)
+        self.command.tick(self.dt)
+        self.episode_length_buf += 1
+        self.last_dq = self.dq
+        self._read_state()
+        self._compute_phase()
+
+        reward = np.zeros(self.num_envs, np.float32)
+        self.last_rewards = {}
+        for name, fn, w in self.reward_terms:
+            r = (fn(self) * w).astype(np.float32)
+            r[unstable] = 0.0
+            self.last_rewards[name] = r
+            self.episode_sums[name] += r
+            reward += r
+
+        terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
+        terminated |= self.height < self.cfg.min_height
+        terminated[unstable] = True
+        time_out = self.episode_length_buf.numpy() >= self.max_episode_length
+        done = terminated | time_out
+        self.terminated, self.time_out = terminated, time_out
+        extras: dict = {"time_outs": torch.from_numpy(time_out & ~terminated)}
+        ids = np.flatnonzero(done)
+        if ids.size:
+            self.unstable_count += unstable.size
+            extras["episode"] = self._episode_log(ids, unstable.size)
+            self.reset_worlds(ids)
+            self.command.sample(ids)
+            self._read_state()
+            self._compute_phase()
+        self._obs = self._observations()
+        for listener in self.step_listeners:
+            listener(self)
+        return self._obs, torch.from_numpy(reward), torch.from_numpy(done), extras
+
+    def _episode_log(self, ids: np.ndarray, n_unstable: int) -> dict:
+        secs = np.maximum(self.episode_length_buf.numpy()[ids] * self.dt, self.dt)
+        log = {f"Episode_Reward/{k}": float(np.mean(v[ids] / secs)) for k, v in self.episode_sums.items()}
+        for v in self.episode_sums.values():
+            v[ids] = 0.0
+        log["Episode_Termination/fall"] = float(np.sum(self.terminated[ids]))
+        log["Episode_Termination/time_out"] = float(np.sum(self.time_out[ids] & ~self.terminated[ids]))
+        log["Episode_Termination/unstable"] = float(n_unstable)
+        log["Metrics/unstable_resets_total"] = float(self.unstable_count)
+        return log
+
+    # -- state -------------------------------------------------------------------------------------
+    def reset_worlds(self, ids: np.ndarray) -> None:
+        k = ids.size
+        if k == 0:
+            return
+        qpos = np.tile(self.sim.qpos0, (k, 1))
+        qpos[:, 2] = self.robot.base_height + 0.03
+        yaw = self.rng.uniform(-np.pi, np.pi, k)
+        qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
+        qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, 12))
+        qvel = self.rng.uniform(-0.2, 0.2, (k, self.sim.model.nv))
+        self.sim.set_state(ids, qpos, qvel)
+        self.sim.ctrl[ids] = qpos[:, 7:]
+        self.episode_length_buf[torch.from_numpy(ids)] = 0
+        self.clock[ids] = self.rng.random(k)
+        self.feedback[ids] = 0.0
+        self.last_feedback[ids] = 0.0
+        self.u[ids] = 0.0
+        self.air_time[ids] = 0.0
+
+    def _read_state(self) -> None:
+        s = self.sim
+        self.sensordata = s.sensordata
+        self.q = s.qpos[:, 7:].astype(np.float32)
+        self.dq = s.qvel[:, 6:].astype(np.float32)
+        self.height = s.qpos[:, 2].astype(np.float32)
+        self.projected_gravity = projected_gravity(s.qpos[:, 3:7]).astype(np.float32)
+        self.up_z = -self.projected_gravity[:, 2]
+        self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)
+        self.base_ang_vel = s.sensordata[:, self.gyro_idx].astype(np.float32)
+        self.torques = s.actuator_force.astype(np.float32)
+        self.undesired_contacts = s.sensordata[:, self.undesired_idx] > 1.0
+        contacts = s.sensordata[:, self.foot_idx] > 1.0
+        self.first_contact = (self.air_time > 0) & contacts
+        self.last_air_time = self.air_time.copy()
+        self.air_time = np.where(contacts, 0.0, self.air_time + self.dt).astype(np.float32)
+        self.contacts = contacts
+        self.cmd = self.command.cmd
+
+    def _observations(self) -> TensorDict:
+        c = self.command
+        gait_onehot = np.eye(len(gaits.GAIT_NAMES), dtype=np.float32)[c.gait_idx]
+        two_pi_phase = 2 * np.pi * self.phase
+        actor = np.concatenate(
+            [
+                self.base_ang_vel * 0.25,
+                self.projected_gravity,
+                self.cmd * np.array([2.0, 2.0, 0.25], np.float32),
+                c.period_scale[:, None],
+                c.amplitude_scale[:, None],
+                gait_onehot,
+                self.q - self.q0,
+                self.dq * 0.05,
+                self.feedback,
+                np.sin(two_pi_phase),
+                np.cos(two_pi_phase),
+                self.a_ff,
+            ],
+            axis=1,
+            dtype=np.float32,
+        )
+        privileged = np.concatenate(
+            [
+                self.base_lin_vel * 2.0,
+                (self.height - self.robot.base_height)[:, None],
+                self.contacts.astype(np.float32),
+                self.friction[:, None],
+            ],
+            axis=1,
+            dtype=np.float32,
+        )
+        actor_t = torch.from_numpy(actor)
+        critic_t = torch.cat([actor_t, torch.from_numpy(privileged)], dim=1)
+        return TensorDict({"actor": actor_t, "critic": critic_t}, batch_size=[self.num_envs])
+
+
+def mujoco_id(model, kind: str, name: str) -> int:
+    import mujoco
+
+    obj = {"geom": mujoco.mjtObj.mjOBJ_GEOM, "site": mujoco.mjtObj.mjOBJ_SITE}[kind]
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        raise ValueError(f"no {kind} {name!r} in model")
+    return i

@@ -1,0 +1,92 @@
+"""N MuJoCo worlds stepped together through `mujoco.batch.Batch` on all cores."""
+
+from __future__ import annotations
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from ..robots import RobotCfg
+
+WARNINGS: list[str] = []
+"""MuJoCo's instability warnings, kept instead of printed (the last 100)"""
+
+
+def _keep_warning(msg: str) -> None:
+    WARNINGS.append(msg)
+    del WARNINGS[:-100]
+
+
+mujoco.set_mju_user_warning(_keep_warning)
+
+
+class BatchSim:
+    """Batched physics with per-world reset and a guard against worlds that blow up.
+
+    Arrays from `bind` are live views over the batch (float64). The step runs `decimation` physics
+    substeps; sensors then describe the state one substep before the end, as mj_step leaves them.
+    """
+
+    def __init__(self, robot: RobotCfg, num_worlds: int, decimation: int = 4, nthread: int = 0,
+                 model: mujoco.MjModel | None = None):
+        if num_worlds <= 0:
+            raise ValueError(f"num_worlds must be positive, got {num_worlds}")
+        self.robot = robot
+        self.model = model if model is not None else robot.load_model()
+        self.num_worlds = num_worlds
+        self.decimation = decimation
+        self.batch = mujoco.batch.Batch(self.model, num_worlds, nthread=nthread)
+        self.qpos = self.batch.bind("qpos")
+        self.qvel = self.batch.bind("qvel")
+        self.ctrl = self.batch.bind("ctrl")
+        self.sensordata = self.batch.bind("sensordata")
+        self.actuator_force = self.batch.bind("actuator_force")
+        key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        self.home_key = key
+        self.qpos0 = self.model.key_qpos[key].copy() if key >= 0 else self.model.qpos0.copy()
+        self.unstable_resets = 0
+        """worlds reset because their state went non-finite or exploded, since construction"""
+        self.batch.reset(keyframe=max(key, -1))
+        self.time = self.batch.bind("time")
+
+    @property
+    def dt(self) -> float:
+        """env step [s] = physics dt × decimation"""
+        return float(self.model.opt.timestep) * self.decimation
+
+    def sensor(self, name: str) -> np.ndarray:
+        sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        if sid < 0:
+            raise ValueError(f"no sensor {name!r} in model")
+        adr, dim = self.model.sensor_adr[sid], self.model.sensor_dim[sid]
+        return np.arange(adr, adr + dim)
+
+    def step(self) -> np.ndarray:
+        """Advance every world by `decimation` substeps; return the ids of worlds found unstable."""
+        expected = self.time + (self.decimation - 0.5) * self.model.opt.timestep
+        try:
+            self.batch.step(nstep=self.decimation)
+        except mujoco.batch.SimulationError:
+            pass  # the failing worlds are found below from their state
+        # MuJoCo resets a diverging world to qpos0 itself, which shows as its clock falling behind
+        bad = (self.time < expected) | ~np.isfinite(self.qpos).all(1) | ~np.isfinite(self.qvel).all(1)
+        bad |= (np.abs(self.qvel) > 1e3).any(1)
+        ids = np.flatnonzero(bad)
+        if ids.size:
+            self.unstable_resets += ids.size
+        return ids
+
+    def set_state(self, ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Write a new state into worlds `ids` and recompute their derived quantities."""
+        if ids.size == 0:
+            return
+        self.batch.reset(ids=ids, keyframe=max(self.home_key, -1), stage=mujoco.mjtStage.mjSTAGE_NONE)
+        self.qpos[ids] = qpos
+        self.qvel[ids] = qvel
+        self.batch.forward(ids=ids)
+
+    def body_poses(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (K, nbody, 3) and rotation matrices (K, nbody, 3, 3) of worlds `ids`."""
+        xpos = self.batch.bind("xpos")
+        xmat = self.batch.bind("xmat")
+        return xpos[ids].copy(), xmat[ids].reshape(len(ids), -1, 3, 3).copy()
