@@ -64,13 +64,17 @@ class BatchSim:
     def step(self) -> np.ndarray:
         """Advance every world by `decimation` substeps; return the ids of worlds found unstable."""
         expected = self.time + (self.decimation - 0.5) * self.model.opt.timestep
+        # a state that is already broken (written from outside) never reaches the solver
+        pre = ~np.isfinite(self.qpos).all(1) | ~np.isfinite(self.qvel).all(1) | ~np.isfinite(self.ctrl).all(1)
+        if pre.any():
+            self.qpos[pre], self.qvel[pre], self.ctrl[pre] = self.qpos0, 0.0, 0.0
         try:
             self.batch.step(nstep=self.decimation)
         except mujoco.batch.SimulationError:
             pass  # the failing worlds are found below from their state
         # MuJoCo resets a diverging world to qpos0 itself, which shows as its clock falling behind
         bad = (self.time < expected) | ~np.isfinite(self.qpos).all(1) | ~np.isfinite(self.qvel).all(1)
-        bad |= (np.abs(self.qvel) > 1e3).any(1)
+        bad |= (np.abs(self.qvel) > 1e3).any(1) | pre
         ids = np.flatnonzero(bad)
         if ids.size:
             self.unstable_resets += ids.size

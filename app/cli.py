@@ -1,0 +1,141 @@
+"""The `leglab` command line. With no arguments it runs the live lab (`leglab serve`)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from ..core.config import ACTIONS, ActionCfg, EnvCfg
+from ..policies.checkpoints import CheckpointError
+
+
+@dataclass
+class Train:
+    """Train a policy with rsl_rl PPO; checkpoints and config go to the run folder."""
+
+    robot: str = "quadruped"
+    gait: str = "trot"
+    action: str = "instruction"
+    """instruction (feedforward + bounded feedback) or joint (baseline)"""
+    num_envs: int = 512
+    minutes: float | None = None
+    """wall-clock budget [min]; the default budget is 3 minutes"""
+    iterations: int | None = None
+    """iteration budget (instead of --minutes)"""
+    seed: int = 0
+    run_dir: Path | None = None
+    """default: runs/<robot>_<gait>_<action>"""
+    resume: bool = False
+    """continue from the latest checkpoint in the run folder"""
+
+    def __call__(self) -> None:
+        from ..policies.ppo_cfg import PPOCfg
+        from ..policies.train import Trainer, default_run_dir
+
+        if self.minutes is not None and self.iterations is not None:
+            raise ValueError("give --minutes or --iterations, not both")
+        if self.num_envs <= 0:
+            raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
+        if self.minutes is not None and self.minutes <= 0:
+            raise ValueError(f"--minutes must be positive, got {self.minutes}")
+        if self.action not in ACTIONS:
+            raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
+        cfg = EnvCfg(robot=self.robot, gait=self.gait, num_envs=self.num_envs, seed=self.seed,
+                     action=ActionCfg(kind=self.action))
+        cfg.validate()
+        run_dir = self.run_dir or default_run_dir(self.robot, self.gait, self.action)
+        minutes = self.minutes if self.iterations is None and self.minutes is not None else None
+        if self.iterations is None and minutes is None:
+            minutes = 3.0
+        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume)
+        if trainer.resumed_from:
+            print(f"resuming from {trainer.resumed_from}")
+        print(f"training {self.robot} {self.gait} ({self.action}) with {self.num_envs} worlds → {run_dir}")
+        ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
+        onnx = trainer.export_onnx()
+        print(f"saved {ckpt} and {onnx}; unstable worlds reset: {trainer.env.unstable_count}")
+
+
+@dataclass
+class Eval:
+    """Run the latest checkpoint of a run on fresh worlds under a fixed command."""
+
+    run_dir: Path
+    vx: float = 0.5
+    vy: float = 0.0
+    yaw: float = 0.0
+    period_scale: float = 1.0
+    amplitude_scale: float = 1.0
+    gait: str | None = None
+    seconds: float = 20.0
+    num_envs: int = 64
+    json: bool = False
+    """print one JSON object as the last line"""
+
+    def __call__(self) -> None:
+        from ..policies.evaluate import EvalCommand, evaluate
+
+        if self.num_envs <= 0:
+            raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
+        cmd = EvalCommand(self.vx, self.vy, self.yaw, self.period_scale, self.amplitude_scale, self.gait)
+        res = evaluate(self.run_dir, cmd, self.seconds, self.num_envs)
+        if self.json:
+            print(json.dumps(res))
+        else:
+            for k in ("vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"):
+                print(f"{k:>14}: {res[k]:.3f}")
+            print(f"{'checkpoint':>14}: {res['checkpoint']}")
+
+
+@dataclass
+class Bench:
+    """Throughput in env steps/s: the physics limit, the env step, and the full PPO loop."""
+
+    robot: str = "quadruped"
+    num_envs: int = 512
+    seconds: float = 5.0
+    """measuring time per stage [s]"""
+    iterations: int = 6
+    """PPO iterations to time"""
+    json: bool = False
+
+    def __call__(self) -> None:
+        from .bench import run_bench
+
+        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations)
+        lim = res["limit_sps"]
+        print(f"physics limit : {lim:10.0f} env steps/s")
+        print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
+        print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
+        if self.json:
+            print(json.dumps(res))
+
+
+Commands = (
+    Annotated[Train, tyro.conf.subcommand("train")]
+    | Annotated[Eval, tyro.conf.subcommand("eval")]
+    | Annotated[Bench, tyro.conf.subcommand("bench")]
+)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        cmd = tyro.cli(Commands, args=argv, prog="leglab")
+        cmd()
+    except (ValueError, CheckpointError, OSError) as e:
+        print(f"leglab: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

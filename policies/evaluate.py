@@ -1,0 +1,87 @@
+"""Evaluate a trained policy on fresh worlds under one fixed command."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core.env import VelocityEnv
+from .checkpoints import latest_checkpoint
+from .policy import load_policy, run_env_cfg
+
+
+@dataclass
+class EvalCommand:
+    vx: float = 0.5
+    vy: float = 0.0
+    yaw: float = 0.0
+    period_scale: float = 1.0
+    amplitude_scale: float = 1.0
+    gait: str | None = None
+    """None keeps the gait the policy was trained on"""
+
+
+def evaluate(run_dir: Path, command: EvalCommand, seconds: float = 20.0, num_envs: int = 64,
+             warmup_s: float = 1.0, seed: int = 12345) -> dict:
+    """Run the latest checkpoint; tracking is averaged over worlds still alive, after `warmup_s`."""
+    if seconds <= 0:
+        raise ValueError(f"--seconds must be positive, got {seconds}")
+    latest_checkpoint(run_dir)  # fail early, with a clear message, when there is none
+    cfg = run_env_cfg(run_dir)
+    cfg.num_envs, cfg.seed = num_envs, seed
+    cfg.episode_s = seconds + 1.0
+    if command.gait is not None:
+        cfg.gait = command.gait
+    env = VelocityEnv(cfg)
+    policy = load_policy(run_dir, env.get_observations(), env.num_actions)
+    env.command.set_fixed(command.vx, command.vy, command.yaw, command.period_scale,
+                          command.amplitude_scale, command.gait)
+    env.reset_worlds(np.arange(num_envs))
+    env._read_state()
+    env._compute_phase()
+    obs = env._observations()
+    alive = np.ones(num_envs, bool)
+    err = {"vx": [], "vy": [], "yaw": []}
+    vx_all, match = [], []
+    steps = int(round(seconds / env.dt))
+    warm = int(round(warmup_s / env.dt))
+    for t in range(steps):
+        obs, _, done, _ = env.step(policy(obs))
+        # the env resets a fallen world before returning; its pre-reset state is in terminated
+        alive &= ~env.terminated
+        if t < warm or not alive.any():
+            continue
+        v, w, c = env_last_state(env)
+        a = alive
+        err["vx"].append(np.abs(v[a, 0] - c[a, 0]))
+        err["vy"].append(np.abs(v[a, 1] - c[a, 1]))
+        err["yaw"].append(np.abs(w[a, 2] - c[a, 2]))
+        vx_all.append(v[a, 0])
+        match.append(np.all(env.contacts[a] == env.desired_contacts[a], axis=1))
+
+    def mean(xs):
+        return float(np.mean(np.concatenate(xs))) if xs else float("nan")
+
+    return {
+        "vx_error": mean(err["vx"]),
+        "vy_error": mean(err["vy"]),
+        "yaw_error": mean(err["yaw"]),
+        "vx_mean": mean(vx_all),
+        "survival": float(alive.mean()),
+        "contact_match": mean(match),
+        "checkpoint": str(policy.checkpoint),
+        "iteration": policy.iteration,
+        "command": command.__dict__,
+        "seconds": seconds,
+        "num_envs": num_envs,
+        "unstable_resets": int(env.unstable_count),
+    }
+
+
+def env_last_state(env: VelocityEnv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Body-frame linear and angular velocity, and the command, as of the step just taken."""
+    return env.base_lin_vel, env.base_ang_vel, env.cmd
+
+

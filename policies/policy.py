@@ -1,0 +1,59 @@
+"""A trained actor, rebuilt from a run folder for evaluation, play, render and export."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from rsl_rl.models import MLPModel
+
+from ..core.config import EnvCfg
+from .checkpoints import latest_checkpoint, load_checkpoint, load_run_config
+from .ppo_cfg import PPOCfg
+
+
+@dataclass
+class Policy:
+    actor: MLPModel
+    env_cfg: EnvCfg
+    ppo: PPOCfg
+    checkpoint: Path
+    iteration: int
+
+    @torch.inference_mode()
+    def __call__(self, obs) -> torch.Tensor:
+        return self.actor(obs)
+
+    def last_hidden_layer(self):
+        """The activation module after the last hidden Linear: hook it to read the latent neurons."""
+        acts = [m for m in self.actor.mlp if not isinstance(m, torch.nn.Linear)]
+        return acts[-1]
+
+
+def build_actor(obs, ppo: PPOCfg, num_actions: int) -> MLPModel:
+    cfg = ppo.to_rsl_rl()
+    actor_cfg = {k: v for k, v in cfg["actor"].items() if k != "class_name"}
+    return MLPModel(obs, cfg["obs_groups"], "actor", num_actions, **actor_cfg)
+
+
+def load_policy(run_dir: Path, obs, num_actions: int, checkpoint: Path | None = None) -> Policy:
+    """Rebuild the actor of `run_dir` (its latest checkpoint unless one is named) for observations like `obs`."""
+    run_dir = Path(run_dir)
+    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
+    cfg = load_run_config(ckpt.parent)
+    env_cfg, ppo = EnvCfg.from_dict(cfg["env"]), PPOCfg(**cfg["ppo"])
+    d = load_checkpoint(ckpt)
+    actor = build_actor(obs, ppo, num_actions)
+    try:
+        actor.load_state_dict(d["actor_state_dict"])
+    except RuntimeError as e:
+        from .checkpoints import CheckpointError
+
+        raise CheckpointError(f"checkpoint {ckpt} does not fit this task's actor: {e}") from e
+    actor.eval()
+    return Policy(actor, env_cfg, ppo, ckpt, int(d.get("iter", 0)))
+
+
+def run_env_cfg(run_dir: Path) -> EnvCfg:
+    return EnvCfg.from_dict(load_run_config(Path(run_dir))["env"])

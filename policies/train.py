@@ -1,0 +1,151 @@
+"""Training with rsl_rl's OnPolicyRunner: budgets in minutes or iterations, progress, checkpoints, resume."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from rsl_rl.runners import OnPolicyRunner
+
+from ..core.config import EnvCfg
+from ..core.env import VelocityEnv
+from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
+from .ppo_cfg import PPOCfg
+
+
+class _BudgetReached(Exception):
+    pass
+
+
+class LeglabRunner(OnPolicyRunner):
+    """OnPolicyRunner with atomic checkpoint writes and weights-only loading."""
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        d = self.alg.save()
+        d["iter"] = self.current_learning_iteration
+        d["infos"] = infos
+        save_atomic(d, Path(path))
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
+        d = load_checkpoint(Path(path))
+        if self.alg.load(d, load_cfg, strict):
+            self.current_learning_iteration = d["iter"]
+        return d.get("infos")
+
+
+@dataclass
+class IterationStats:
+    iteration: int
+    mean_reward: float
+    mean_episode_length: float
+    steps_per_s: float
+    elapsed_s: float
+    total_steps: int
+    fraction_done: float
+    extras: dict = field(default_factory=dict)
+
+
+class Trainer:
+    """Owns the env and the runner; `run()` trains until the budget is spent, then saves."""
+
+    def __init__(self, env_cfg: EnvCfg, ppo: PPOCfg, run_dir: Path, resume: bool = False, quiet: bool = False):
+        self.env_cfg, self.ppo, self.run_dir = env_cfg, ppo, Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        torch.manual_seed(env_cfg.seed)
+        self.env = VelocityEnv(env_cfg)
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.runner = LeglabRunner(self.env, ppo.to_rsl_rl(), log_dir=str(self.run_dir), device="cpu")
+        self.quiet = quiet
+        self.listeners: list[Callable[[IterationStats], None]] = []
+        self.resumed_from: Path | None = None
+        if resume and list_checkpoints(self.run_dir):
+            self.resumed_from = latest_checkpoint(self.run_dir)
+            self.runner.load(str(self.resumed_from))
+            self.runner.current_learning_iteration += 1
+        (self.run_dir / "config.json").write_text(
+            json.dumps({"env": env_cfg.to_dict(), "ppo": ppo.to_dict()}, indent=2, default=str)
+        )
+        self._hook_logger()
+
+    def _hook_logger(self) -> None:
+        """Replace rsl_rl's per-iteration printout with a progress line and our listeners."""
+        logger = self.runner.logger
+        original = logger.log
+
+        def log(it, start_it, total_it, collect_time, learn_time, **kw):
+            with contextlib.redirect_stdout(io.StringIO()):
+                original(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
+                         learn_time=learn_time, **kw)
+            self._after_iteration(it, collect_time + learn_time, logger)
+
+        logger.log = log
+
+    def _after_iteration(self, it: int, iter_time: float, logger) -> None:
+        n = self.ppo.num_steps_per_env * self.env.num_envs
+        self.total_steps += n
+        elapsed = time.perf_counter() - self.t0
+        done_it = it - self.start_it + 1
+        if self.budget_s is not None:
+            frac = min(elapsed / self.budget_s, 1.0)
+        else:
+            frac = done_it / self.budget_it
+        rew = statistics.mean(logger.rewbuffer) if logger.rewbuffer else float("nan")
+        length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
+        stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
+        self.last_stats = stats
+        for f in self.listeners:
+            f(stats)
+        if not self.quiet:
+            left = (elapsed / max(frac, 1e-9)) - elapsed
+            line = (f"it {it:5d} | reward {rew:7.2f} | ep len {length:6.1f} | {stats.steps_per_s / 1e3:5.1f}k steps/s"
+                    f" | {int(left // 60)}:{int(left % 60):02d} left | {100 * frac:3.0f}%")
+            end = "\r" if sys.stdout.isatty() else "\n"
+            if sys.stdout.isatty() or it % 10 == 0 or frac >= 1.0:
+                print(line, end=end, flush=True)
+        if frac >= 1.0 or self.stop_requested:
+            raise _BudgetReached
+
+    def run(self, minutes: float | None = None, iterations: int | None = None) -> Path:
+        if minutes is not None and minutes <= 0:
+            raise ValueError(f"--minutes must be positive, got {minutes}")
+        if iterations is not None and iterations <= 0:
+            raise ValueError(f"--iterations must be positive, got {iterations}")
+        self.budget_s = minutes * 60 if minutes is not None else None
+        self.budget_it = iterations if iterations is not None else 10**9
+        self.start_it = self.runner.current_learning_iteration
+        self.total_steps = 0
+        self.stop_requested = False
+        self.t0 = time.perf_counter()
+        try:
+            self.runner.learn(10**9 if self.budget_s is not None else self.budget_it,
+                              init_at_random_ep_len=self.resumed_from is None)
+        except _BudgetReached:
+            pass
+        if not self.quiet:
+            print()
+        return self.save()
+
+    def save(self) -> Path:
+        path = self.run_dir / f"model_{self.runner.current_learning_iteration}.pt"
+        self.runner.save(str(path))
+        if self.runner.logger.writer is not None:
+            self.runner.logger.writer.flush()
+        return path
+
+    def export_onnx(self) -> Path:
+        self.runner.export_policy_to_onnx(str(self.run_dir), "policy.onnx")
+        return self.run_dir / "policy.onnx"
+
+
+def default_run_dir(robot: str, gait: str, action: str) -> Path:
+    root = Path(os.environ.get("LEGLAB_RUNS", "runs"))
+    return root / f"{robot}_{gait}_{action}"

@@ -1,0 +1,92 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from leglab.app.cli import main
+
+LEGLAB = [sys.executable, "-m", "leglab"]
+EVAL_KEYS = {"vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"}
+
+
+def run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([*LEGLAB, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("run") / "tiny"
+    assert main(["train", "--num-envs", "16", "--iterations", "2", "--run-dir", str(d)]) == 0
+    return d
+
+
+def test_train_writes_checkpoint_config_tensorboard_and_onnx(tiny_run):
+    names = {p.name for p in tiny_run.iterdir()}
+    assert {"config.json", "policy.onnx"} <= names
+    assert any(n.startswith("model_") for n in names)
+    assert any(n.startswith("events.out.tfevents") for n in names)
+    cfg = json.loads((tiny_run / "config.json").read_text())
+    assert cfg["env"]["gait"] == "trot" and cfg["env"]["action"]["kind"] == "instruction"
+
+
+def test_eval_json_last_line_has_the_documented_keys(tiny_run):
+    r = run("eval", "--run-dir", str(tiny_run), "--seconds", "2", "--num-envs", "4", "--json")
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    assert EVAL_KEYS <= set(res)
+    assert 0.0 <= res["survival"] <= 1.0 and 0.0 <= res["contact_match"] <= 1.0
+    assert res["vx_error"] >= 0.0
+
+
+def test_eval_without_checkpoint_is_a_clear_error(tmp_path):
+    r = run("eval", "--run-dir", str(tmp_path))
+    assert r.returncode == 2 and "no checkpoint" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.json").write_text((tiny_run / "config.json").read_text())
+    (bad / "model_7.pt").write_bytes(b"not a checkpoint at all")
+    r = run("eval", "--run-dir", str(bad))
+    assert r.returncode == 2 and "corrupt" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--robot", "go3"], "valid robots: quadruped"),
+        (["train", "--gait", "gallop"], "valid gaits: stand, step, trot, pace, bound, pronk"),
+        (["train", "--action", "torque"], "valid actions: instruction, joint"),
+        (["train", "--num-envs", "0"], "--num-envs must be positive"),
+        (["train", "--minutes", "-1"], "--minutes must be positive"),
+    ],
+)
+def test_bad_train_arguments_name_the_valid_values(args, message, capsys):
+    assert main(args) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_sigkill_loses_at_most_one_interval_and_resume_continues(tmp_path):
+    d = tmp_path / "killed"
+    p = subprocess.Popen([*LEGLAB, "train", "--num-envs", "16", "--iterations", "200", "--run-dir", str(d)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while not (d / "model_25.pt").exists():
+            assert time.time() < deadline and p.poll() is None, "no checkpoint appeared"
+            time.sleep(0.2)
+    finally:
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+    assert not list(d.glob("*.tmp")) or all(not t.name.startswith("model_25") for t in d.glob("*.tmp"))
+    r = run("train", "--num-envs", "16", "--iterations", "2", "--run-dir", str(d), "--resume")
+    assert r.returncode == 0, r.stderr
+    assert "resuming from" in r.stdout and "model_25.pt" in r.stdout
+    iters = sorted(int(p.stem.split("_")[1]) for p in d.glob("model_*.pt"))
+    assert iters[-1] == 27

@@ -1,0 +1,161 @@
+import dataclasses
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from leglab.core import rewards
+from leglab.core.config import ActionCfg, EnvCfg
+from leglab.core.env import VelocityEnv
+from leglab.core.sim import BatchSim
+from leglab.robots import get_robot
+
+
+def test_batch_sim_resets_one_world_and_counts_nan(tiny_mjcf):
+    model = mujoco.MjSpec.from_string(tiny_mjcf).compile()
+    sim = BatchSim(get_robot("quadruped"), 4, decimation=4, model=model)
+    sim.step()
+    sim.qvel[2, 0] = np.nan
+    bad = sim.step()
+    assert list(bad) == [2] and sim.unstable_resets == 1
+    before = sim.qpos[0].copy()
+    sim.set_state(np.array([2]), sim.qpos0, np.zeros(model.nv))
+    assert np.allclose(sim.qpos[2], sim.qpos0) and np.allclose(sim.qpos[0], before)
+
+
+def test_malformed_mjcf_gets_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body><geom type='sphere'/></body></worldbody")
+    robot = dataclasses.replace(get_robot("quadruped"), mjcf=bad)
+    with pytest.raises(ValueError, match="cannot load MJCF .*bad.xml"):
+        robot.load_model()
+
+
+def test_unknown_robot_lists_valid_ones():
+    with pytest.raises(ValueError, match="valid robots: quadruped"):
+        get_robot("go3")
+
+
+def test_quadruped_matches_go2_figures():
+    m = get_robot("quadruped").load_model()
+    assert 14.0 < m.body_mass.sum() < 16.0
+    assert m.nu == 12
+    calf = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "FL_calf")
+    assert np.isclose(np.linalg.norm(m.body_pos[calf]), 0.213)
+    assert np.allclose(m.actuator_forcerange[:3, 1], [23.7, 23.7, 45.43])
+
+
+def small_env(**kw) -> VelocityEnv:
+    return VelocityEnv(EnvCfg(num_envs=kw.pop("num_envs", 8), **kw))
+
+
+def test_instruction_action_is_bounded_around_the_feedforward():
+    env = small_env()
+    u = torch.randn(8, 12) * 100
+    env.step(u)
+    target = env.joint_targets(u.numpy())
+    a = target - env.q0
+    inside = (target > env.q_low + 1e-6) & (target < env.q_high - 1e-6)
+    assert np.all(np.abs(a - env.a_ff)[inside] <= env.cfg.action.bound + 1e-6)
+    assert np.abs(a - env.a_ff).max() > 0.9 * env.cfg.action.bound
+
+
+def test_joint_action_is_q0_plus_scaled_u():
+    env = small_env(action=ActionCfg(kind="joint"))
+    u = np.full((8, 12), 0.4, np.float32)
+    assert np.allclose(env.joint_targets(u), np.clip(env.q0 + 0.25 * 0.4, env.q_low, env.q_high))
+
+
+def test_robot_stands_for_five_seconds_under_zero_command():
+    env = small_env(gait="stand", action=ActionCfg(kind="joint"))
+    env.command.set_fixed(0.0, 0.0, 0.0)
+    falls = 0
+    for _ in range(int(5.0 / env.dt)):
+        env.step(torch.zeros(8, 12))
+        falls += int(env.terminated.sum())
+    assert falls == 0
+    assert np.all(env.height > 0.2)
+    assert np.all(np.abs(env.base_lin_vel[:, :2]) < 0.1)
+
+
+def test_wrong_action_shape_is_rejected():
+    env = small_env()
+    with pytest.raises(ValueError, match="actions must have shape"):
+        env.step(torch.zeros(8, 3))
+
+
+def test_nan_world_resets_is_counted_and_training_goes_on():
+    env = small_env()
+    env.sim.qvel[3, :] = np.nan
+    obs, rew, done, extras = env.step(torch.zeros(8, 12))
+    assert bool(done[3]) and env.unstable_count == 1
+    assert torch.isfinite(obs["actor"]).all() and torch.isfinite(rew).all()
+    assert extras["episode"]["Episode_Termination/unstable"] == 1
+    env.step(torch.zeros(8, 12))
+
+
+def test_observation_groups_and_time_outs():
+    env = small_env(episode_s=0.1)
+    obs = env.get_observations()
+    assert obs["critic"].shape[1] > obs["actor"].shape[1]
+    assert torch.equal(obs["critic"][:, : obs["actor"].shape[1]], obs["actor"])
+    seen = False
+    for _ in range(6):
+        _, _, done, extras = env.step(torch.zeros(8, 12))
+        seen |= bool(extras["time_outs"].any())
+    assert seen
+
+
+def state(**kw):
+    n = 2
+    base = dict(
+        cmd=np.zeros((n, 3), np.float32), base_lin_vel=np.zeros((n, 3), np.float32),
+        base_ang_vel=np.zeros((n, 3), np.float32), projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
+        feedback=np.zeros((n, 12)), last_feedback=np.zeros((n, 12)), torques=np.zeros((n, 12)),
+        dq=np.zeros((n, 12)), last_dq=np.zeros((n, 12)), dt=0.02, undesired_contacts=np.zeros((n, 4), bool),
+        last_air_time=np.zeros((n, 4)), first_contact=np.zeros((n, 4), bool),
+        contacts=np.ones((n, 4), bool), desired_contacts=np.ones((n, 4), bool), cfg=EnvCfg(),
+    )
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+def test_tracking_rewards_peak_at_the_command():
+    cmd = np.array([[0.5, 0.0, 0.3]] * 2, np.float32)
+    on = state(cmd=cmd, base_lin_vel=np.array([[0.5, 0, 0]] * 2), base_ang_vel=np.array([[0, 0, 0.3]] * 2))
+    off = state(cmd=cmd, base_lin_vel=np.array([[0.0, 0, 0]] * 2), base_ang_vel=np.array([[0, 0, 0.0]] * 2))
+    for term in (rewards.track_lin_vel_xy_exp, rewards.track_ang_vel_z_exp):
+        assert np.allclose(term(on), 1.0) and np.all(term(off) < 1.0) and term(on).shape == (2,)
+
+
+def test_penalties_are_zero_at_rest_and_grow_with_the_fault():
+    calm = state()
+    faulty = state(
+        base_lin_vel=np.array([[0, 0, 1.0]] * 2), base_ang_vel=np.array([[1.0, 1.0, 0]] * 2),
+        projected_gravity=np.tile([0.5, 0, -0.86], (2, 1)), feedback=np.ones((2, 12)),
+        torques=np.ones((2, 12)), dq=np.ones((2, 12)), undesired_contacts=np.ones((2, 4), bool),
+    )
+    for name in ("lin_vel_z_l2", "ang_vel_xy_l2", "flat_orientation_l2", "action_rate_l2", "torques_l2",
+                 "dof_acc_l2", "collision"):
+        fn = rewards.get_term(name)
+        assert np.allclose(fn(calm), 0.0), name
+        assert np.all(fn(faulty) > 0.0), name
+        assert EnvCfg().rewards.weights[name] < 0, f"{name} must be a penalty"
+
+
+def test_feet_air_time_rewards_long_steps_only_when_moving():
+    long_step = dict(last_air_time=np.full((2, 4), 0.8), first_contact=np.ones((2, 4), bool))
+    moving = state(cmd=np.array([[0.5, 0, 0]] * 2, np.float32), **long_step)
+    standing = state(**long_step)
+    assert np.all(rewards.feet_air_time(moving) > 0) and np.allclose(rewards.feet_air_time(standing), 0)
+    short = state(cmd=np.array([[0.5, 0, 0]] * 2, np.float32), last_air_time=np.full((2, 4), 0.2),
+                  first_contact=np.ones((2, 4), bool))
+    assert np.all(rewards.feet_air_time(short) < 0)
+
+
+def test_gait_contact_counts_matching_feet():
+    s = state(contacts=np.array([[1, 1, 0, 0], [1, 0, 1, 0]], bool),
+              desired_contacts=np.array([[1, 1, 0, 0], [0, 1, 0, 1]], bool))
+    assert np.allclose(rewards.gait_contact(s), [1.0, 0.0])
