@@ -26,14 +26,29 @@ def _timed(fn, seconds: float) -> tuple[int, float]:
     return n, time.perf_counter() - t0
 
 
-def limit_sps(robot: str, num_envs: int, decimation: int, seconds: float) -> float:
-    """Batch stepping of the same model on all cores at the same decimation, nothing else."""
+def limit_sps(robot: str, num_envs: int, decimation: int, seconds: float, bound: float | None = None) -> float:
+    """Batch stepping of the same model on all cores at the same decimation, nothing else.
+
+    With `bound`, joint targets are q0 + bound·tanh(N(0, 1)), drawn ahead of time: the same target
+    distribution the env bench's random actions give, so contacts cost the same in both.
+    """
     cfg = get_robot(robot)
     model = cfg.load_model()
     b = mujoco.batch.Batch(model, num_envs, nthread=0)
     b.reset(keyframe=0)
-    b.bind("ctrl")[:] = np.array(cfg.default_pose)
-    n, dt = _timed(lambda: b.step(nstep=decimation), seconds)
+    ctrl = b.bind("ctrl")
+    q0 = np.array(cfg.default_pose)
+    ctrl[:] = q0
+    rng = np.random.default_rng(0)
+    targets = [q0 + (bound or 0.0) * np.tanh(rng.standard_normal((num_envs, len(q0)))) for _ in range(8)]
+    i = iter(range(10**12))
+
+    def step():
+        if bound:
+            ctrl[:] = targets[next(i) % 8]
+        b.step(nstep=decimation)
+
+    n, dt = _timed(step, seconds)
     return n * num_envs / dt
 
 
@@ -59,13 +74,79 @@ def train_sps(cfg: EnvCfg, iterations: int, listener=None) -> float:
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
 
 
-def run_bench(robot: str = "quadruped", num_envs: int = 512, seconds: float = 5.0, iterations: int = 6) -> dict:
+def run_bench(robot: str = "quadruped", num_envs: int = 512, seconds: float = 5.0, iterations: int = 6,
+              viewer: bool = False) -> dict:
     if num_envs <= 0:
         raise ValueError(f"--num-envs must be positive, got {num_envs}")
     cfg = EnvCfg(robot=robot, num_envs=num_envs)
     cfg.validate()
-    lim = limit_sps(robot, num_envs, cfg.decimation, seconds)
+    lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound)
+    standing = limit_sps(robot, num_envs, cfg.decimation, seconds)
     env = env_sps(cfg, seconds)
     train = train_sps(cfg, iterations)
-    return {"limit_sps": lim, "env_sps": env, "train_sps": train, "num_envs": num_envs,
-            "env_ratio": env / lim, "train_ratio": train / lim}
+    res = {"limit_sps": lim, "env_sps": env, "train_sps": train, "num_envs": num_envs,
+           "limit_standing_sps": standing,
+           "env_ratio": env / lim, "train_ratio": train / lim}
+    if viewer:
+        res["viewer_train_sps"], info = viewer_train_sps(cfg, iterations)
+        res["viewer_ratio"] = res["viewer_train_sps"] / train
+        res.update(info)
+    return res
+
+
+class HeadlessClient:
+    """A websocket client that speaks viser's handshake and drains every message, as a page would."""
+
+    def __init__(self, url: str):
+        import threading
+
+        import viser
+        from websockets.sync.client import connect
+
+        self.ws = connect(url.replace("http://", "ws://"), subprotocols=[f"viser-v{viser.__version__}"],
+                          max_size=None, compression=None)
+        self.bytes = 0
+        self.messages = 0
+        self._thread = threading.Thread(target=self._drain, daemon=True)
+        self._thread.start()
+
+    def _drain(self) -> None:
+        try:
+            for msg in self.ws:
+                self.messages += 1
+                self.bytes += len(msg)
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[float, dict]:
+    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to one connected headless client."""
+    import socket
+
+    from .lab import Lab
+    from .viewer import Viewer
+
+    with tempfile.TemporaryDirectory() as d:
+        lab = Lab(Path(d), train_cfg=cfg, num_shown=shown)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        viewer = Viewer(lab, port=port)
+        viewer.start()
+        client = HeadlessClient(viewer.url)
+        try:
+            time.sleep(1.0)
+            lab.trainer.quiet = True
+            lab.trainer.run(iterations=1)
+            f0, t0 = viewer.frames_shown, time.perf_counter()
+            lab.trainer.run(iterations=iterations)
+            dt = time.perf_counter() - t0
+            info = {"viewer_fps": (viewer.frames_shown - f0) / dt, "client_mb_per_s": client.bytes / 1e6 / dt}
+        finally:
+            client.close()
+            viewer.stop()
+            lab.shutdown()
+        return iterations * lab.trainer.ppo.num_steps_per_env * cfg.num_envs / dt, info

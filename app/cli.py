@@ -102,29 +102,82 @@ class Bench:
     """measuring time per stage [s]"""
     iterations: int = 6
     """PPO iterations to time"""
+    viewer: bool = False
+    """also time training while the browser lab streams 16 worlds to a headless client"""
     json: bool = False
 
     def __call__(self) -> None:
         from .bench import run_bench
 
-        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations)
+        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations, self.viewer)
         lim = res["limit_sps"]
-        print(f"physics limit : {lim:10.0f} env steps/s")
+        print(f"physics limit : {lim:10.0f} env steps/s  (random targets; {res['limit_standing_sps']:.0f} standing still)")
         print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
         print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
         if self.json:
             print(json.dumps(res))
 
 
+@dataclass
+class Serve:
+    """The live lab: train the default quadruped in the browser, or play a trained run (--run-dir)."""
+
+    run_dir: Path | None = None
+    """play this run's latest checkpoint instead of training"""
+    host: str = "127.0.0.1"
+    """interface to listen on; the default serves this machine only"""
+    port: int = 8080
+    robot: str = "quadruped"
+    gait: str = "trot"
+    action: str = "instruction"
+    num_envs: int = 512
+    """training worlds (play mode simulates only the shown ones)"""
+    shown: int = 16
+    """worlds drawn in the browser"""
+    minutes: float | None = None
+    """stop training after this long and play the result; default: train until stopped"""
+    runs: Path = Path("runs")
+    """the runs folder: checkpoints the page can pick come only from here"""
+
+    def __call__(self) -> None:
+        from .serve import serve
+
+        if self.num_envs <= 0 or self.shown <= 0:
+            raise ValueError("--num-envs and --shown must be positive")
+        if self.action not in ACTIONS:
+            raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
+        cfg = EnvCfg(robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action))
+        cfg.validate()
+        serve(cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs)
+
+
+@dataclass
+class Play:
+    """Play a trained run in the browser lab (the same as `leglab serve --run-dir DIR`)."""
+
+    run_dir: tyro.conf.Positional[Path]
+    host: str = "127.0.0.1"
+    port: int = 8080
+    shown: int = 16
+    runs: Path = Path("runs")
+
+    def __call__(self) -> None:
+        Serve(run_dir=self.run_dir, host=self.host, port=self.port, shown=self.shown, runs=self.runs)()
+
+
 Commands = (
     Annotated[Train, tyro.conf.subcommand("train")]
     | Annotated[Eval, tyro.conf.subcommand("eval")]
     | Annotated[Bench, tyro.conf.subcommand("bench")]
+    | Annotated[Serve, tyro.conf.subcommand("serve")]
+    | Annotated[Play, tyro.conf.subcommand("play")]
 )
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0].startswith("--") and argv[0] not in ("--help",):
+        argv = ["serve", *argv]  # `leglab` alone is the live lab
     try:
         cmd = tyro.cli(Commands, args=argv, prog="leglab")
         cmd()

@@ -20,6 +20,8 @@ class Policy:
     ppo: PPOCfg
     checkpoint: Path
     iteration: int
+    obs_changed: bool = False
+    """set when the env state was changed outside a step, so the player re-reads observations"""
 
     @torch.inference_mode()
     def __call__(self, obs) -> torch.Tensor:

@@ -14,12 +14,12 @@ class PPOCfg:
     hidden_dims: list[int] = field(default_factory=lambda: [128, 128, 128])
     """actor and critic MLP widths"""
     activation: str = "elu"
-    init_std: float = 0.5
+    init_std: float = 0.3
     """initial action noise std (in policy output units)"""
     learning_rate: float = 1e-3
     num_learning_epochs: int = 4
     num_mini_batches: int = 4
-    entropy_coef: float = 0.005
+    entropy_coef: float = 0.002
     gamma: float = 0.99
     lam: float = 0.95
     desired_kl: float = 0.01

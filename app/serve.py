@@ -1,0 +1,33 @@
+"""`leglab serve`: start the sim thread and the browser lab, print the URL, run until Ctrl-C."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..core.config import EnvCfg
+from .lab import Lab
+from .viewer import Viewer, check_port
+
+
+def serve(cfg: EnvCfg, run_dir: Path | None, host: str, port: int, shown: int, minutes: float | None,
+          runs: Path) -> None:
+    check_port(host, port)  # before minutes of setup, not after
+    print("building the simulation…", flush=True)
+    lab = Lab(runs, run_dir=run_dir, train_cfg=cfg if run_dir is None else None, num_shown=shown,
+              train_minutes=minutes)
+    viewer = Viewer(lab, host=host, port=port)
+    lab.start()
+    viewer.start()
+    what = f"playing {run_dir}" if run_dir else f"training {cfg.robot} {cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
+    print(f"leglab lab: {viewer.url}  ({what}; Ctrl-C to stop)", flush=True)
+    try:
+        while lab.thread.is_alive():
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("\nstopping…", flush=True)
+    finally:
+        lab.shutdown()
+        if lab.trainer is not None:
+            print(f"saved {lab.trainer.save()}", flush=True)
+        viewer.stop()

@@ -1,0 +1,281 @@
+"""The browser lab: a viser server showing the frame stream, with per-client controls and plots.
+
+The scene (robots, ground, trails) is shared by every page; each page has its own GUI, selected world,
+camera follow and plots. Callbacks only queue `Change`s for the sim thread.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import viser
+from mjviser import ViserMujocoScene
+
+from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame
+from .lab import Change, Lab
+from .panels import Plots, TsnePanel, TrainingPanel
+
+TRAIL_S = 3.0
+"""seconds of base and foot trajectory drawn behind each shown world"""
+
+
+def check_port(host: str, port: int) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise OSError(f"cannot listen on {host}:{port} ({e.strerror}); is another lab running? "
+                          f"pick another port with --port") from None
+
+
+@dataclass
+class ClientState:
+    client: viser.ClientHandle
+    world: int = 0
+    follow: bool = True
+    syncing: bool = False
+    """True while the server writes GUI values, so their callbacks do not echo back as changes"""
+    handles: dict = field(default_factory=dict)
+    plots: Plots | None = None
+    path_handle: object = None
+    camera_placed: bool = False
+    last_user_change: float = 0.0
+
+
+class Viewer:
+    def __init__(self, lab: Lab, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0):
+        check_port(host, port)
+        self.lab = lab
+        self.rate = rate
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.url = f"http://{host}:{self.server.get_port()}"
+        model = lab.env.sim.model
+        k = len(lab.stream.worlds)
+        self.num_shown = k
+        self.scene = ViserMujocoScene(self.server, model, k)
+        self.scene.camera_tracking_enabled = False  # each page follows its own world instead
+        self.kin = Kinematics(model, lab.env.robot.foot_sites)
+        self.mailbox = LatestFrame()
+        self.sink = lab.stream.add_sink(self.mailbox, rate=rate)
+        self.history: deque[Frame] = deque(maxlen=int(10 * rate))
+        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
+        self.poses: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
+        self.clients: dict[int, ClientState] = {}
+        self.clients_lock = threading.Lock()
+        self.frames_shown = 0
+        self.trail_handle = self.server.scene.add_line_segments(
+            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=0.006)
+        self.tsne = TsnePanel(lab.tsne)
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._loop, daemon=True, name="leglab-viewer")
+
+    # -- clients -----------------------------------------------------------------------------------
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        st = ClientState(client)
+        try:
+            self._build_gui(st)
+        except Exception:  # a page that leaves while its GUI is built
+            return
+        with self.clients_lock:
+            self.clients[client.client_id] = st
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self.clients_lock:
+            self.clients.pop(client.client_id, None)
+
+    def _queue(self, st: ClientState, change: Change) -> None:
+        self.lab.queue.put(change)
+
+    def _targets(self, st: ClientState) -> np.ndarray:
+        if st.handles["apply to all"].value:
+            return np.arange(self.lab.env.num_envs)
+        return np.array([int(self.lab.stream.worlds[st.world])])
+
+    def _build_gui(self, st: ClientState) -> None:
+        gui, h, lab = st.client.gui, st.handles, self.lab
+        with gui.add_folder("Playback"):
+            h["Pause"] = gui.add_checkbox("Pause", lab.paused.is_set())
+            h["Step"] = gui.add_button("Step")
+            h["Reset"] = gui.add_button("Reset")
+            h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, lab.speed)
+            h["world"] = gui.add_slider("world", 0, max(self.num_shown - 1, 1), 1, 0,
+                                        disabled=self.num_shown <= 1)
+            h["camera follow"] = gui.add_checkbox("camera follow", True)
+
+        @h["Pause"].on_update
+        def _(_):
+            lab.paused.set() if h["Pause"].value else lab.paused.clear()
+
+        @h["Step"].on_click
+        def _(_):
+            lab.step_once.set()
+
+        @h["Reset"].on_click
+        def _(_):
+            self._queue(st, Change("reset", self._targets(st)))
+
+        @h["speed"].on_update
+        def _(_):
+            lab.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
+
+        @h["world"].on_update
+        def _(_):
+            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
+            self._sync_commands(st)
+
+        @h["camera follow"].on_update
+        def _(_):
+            st.follow = bool(h["camera follow"].value)
+
+        with gui.add_folder("Commands"):
+            for ctl in lab.env.command.controls():
+                if ctl.kind == "slider":
+                    h[ctl.label] = gui.add_slider(ctl.label, ctl.low, ctl.high, ctl.step, float(ctl.default))
+                else:
+                    h[ctl.label] = gui.add_dropdown(ctl.label, ctl.options, initial_value=str(ctl.default))
+                h[ctl.label].on_update(self._command_cb(st, ctl.label))
+            h["apply to all"] = gui.add_checkbox("apply to all", False)
+            h["vx actual"] = gui.add_number("vx actual", 0.0, step=0.01, disabled=True)
+        self._sync_commands(st)
+        TrainingPanel(self, st).build()
+        st.plots = Plots(gui, lab)
+        self.tsne.build(gui, st.client)
+
+    def _command_cb(self, st: ClientState, label: str):
+        def cb(event) -> None:
+            if st.syncing:
+                return
+            handle = st.handles[label]
+            st.last_user_change = time.perf_counter()
+
+            def reply(applied) -> None:
+                if isinstance(applied, Exception):
+                    st.client.add_notification("command rejected", str(applied), color="red",
+                                               auto_close_seconds=5)
+                elif applied != handle.value:  # clamped on the server: show what the sim uses
+                    st.syncing = True
+                    handle.value = applied
+                    st.syncing = False
+
+            self._queue(st, Change("command", self._targets(st), label, handle.value, reply))
+
+        return cb
+
+    def _sync_commands(self, st: ClientState) -> None:
+        """Show the selected world's current command in this page's sliders."""
+        w = int(self.lab.stream.worlds[st.world])
+        st.syncing = True
+        try:
+            for label in (*COMMAND_LABELS, "gait"):
+                v = self.lab.env.command.value(w, label)
+                st.handles[label].value = v if isinstance(v, str) else round(v, 4)
+        finally:
+            st.syncing = False
+
+    # -- the stream loop ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.thread.join(timeout=5)
+        self.lab.stream.remove_sink(self.sink)
+        self.server.stop()
+
+    def _loop(self) -> None:
+        period = 1.0 / self.rate
+        slow_every = max(int(self.rate / 10), 1)  # plots and panels at 10 Hz
+        tick = 0
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            frame = self.mailbox.take()
+            if frame is not None:
+                try:
+                    self.show(frame, plots=tick % slow_every == 0)
+                except Exception as e:  # a page that vanished mid-update must not stop the stream
+                    if not isinstance(e, (KeyError, RuntimeError, ConnectionError)):
+                        raise
+                tick += 1
+            self.tsne.tick(t0)
+            while not self.lab.notices.empty():
+                title, body = self.lab.notices.get()
+                for st in list(self.clients.values()):
+                    st.client.add_notification(title, body, color="red")
+            self._stop.wait(max(period - (time.perf_counter() - t0), 0.001))
+
+    def show(self, frame: Frame, plots: bool = True) -> None:
+        xpos, xmat, feet = self.kin(frame.qpos)
+        self.history.append(frame)
+        self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet
+        self.poses.append(frame.qpos[:, :7].copy())
+        with self.server.atomic():
+            self.scene.update_from_arrays(xpos, xmat)
+            if len(self.trails) >= 2:
+                tr = np.stack(self.trails, axis=0)  # (T, K, 5, 3)
+                seg = np.stack([tr[:-1], tr[1:]], axis=-2).reshape(-1, 2, 3)
+                self.trail_handle.points = seg.astype(np.float32)
+            with self.clients_lock:
+                clients = list(self.clients.values())
+            for st in clients:
+                self._show_client(st, frame, xpos, plots)
+        self.server.flush()
+        self.frames_shown += 1
+
+    def _show_client(self, st: ClientState, frame: Frame, xpos: np.ndarray, plots: bool) -> None:
+        k = st.world
+        if st.follow:
+            base = xpos[k, 1]
+            cam = st.client.camera
+            offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+            if not st.camera_placed or not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
+                offset = np.array([-1.0, -1.4, 0.7])
+                st.camera_placed = True
+            cam.look_at = base
+            cam.position = base + offset
+        if plots:
+            st.syncing = True
+            st.handles["vx actual"].value = round(float(frame.velocity[k, 0]), 3)
+            st.syncing = False
+            self._show_paths(st)
+            st.plots.update(self.history, k)
+            st.handles["_training_tick"]()
+            if time.perf_counter() - st.last_user_change > 1.0:
+                self._sync_commands(st)  # resampled commands show, but never under a user's drag
+
+    def _show_paths(self, st: ClientState) -> None:
+        """The commanded path of the selected world over the trail window, beside the actual one."""
+        if len(self.poses) < 2:
+            return
+        k = st.world
+        frames = list(self.history)[-len(self.poses):]
+        p = self.poses[0][k, :3].astype(np.float64).copy()
+        w, x, y, z = self.poses[0][k, 3:7]
+        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        pts = [p.copy()]
+        for a, b in zip(frames[:-1], frames[1:], strict=False):
+            dt = max(b.t - a.t, 0.0)
+            vx, vy, wz = a.command[k, :3]
+            p[0] += (vx * np.cos(yaw) - vy * np.sin(yaw)) * dt
+            p[1] += (vx * np.sin(yaw) + vy * np.cos(yaw)) * dt
+            yaw += wz * dt
+            pts.append(p.copy())
+        pts = np.array(pts)
+        seg = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
+        actual = np.array([q[k, :3] for q in self.poses])
+        seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
+        if st.path_handle is None:
+            st.path_handle = (
+                st.client.scene.add_line_segments("/commanded", seg, (255, 140, 0), thickness=0.012),
+                st.client.scene.add_line_segments("/actual", seg_a, (40, 220, 120), thickness=0.012),
+            )
+        else:
+            st.path_handle[0].points = seg
+            st.path_handle[1].points = seg_a

@@ -1,0 +1,156 @@
+"""The frame stream: what the viewer and the recorder see of the simulation.
+
+A `Frame` is the state of K shown worlds at one instant, plus the scalars the plots need. The stream
+subscribes to the env's step listeners and hands frames to sinks: a viewer takes the latest frame at most
+`rate` times per second of wall clock, a recorder takes every step. Replay builds the same frames from a file.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .gaits import GAIT_NAMES
+
+COMMAND_LABELS = ("vx", "vy", "yaw rate", "period", "amplitude")
+
+
+@dataclass
+class Frame:
+    t: float
+    """sim time since the stream started [s]"""
+    step: int
+    """env steps since the stream started"""
+    worlds: np.ndarray
+    """(K,) ids of the shown worlds"""
+    qpos: np.ndarray
+    """(K, nq) generalized positions (MuJoCo order, wxyz root quaternion)"""
+    command: np.ndarray
+    """(K, 5) vx [m/s], vy [m/s], yaw rate [rad/s], period scale, amplitude scale"""
+    gait: list[str]
+    """gait name per shown world"""
+    velocity: np.ndarray
+    """(K, 3) measured body-frame vx, vy [m/s] and yaw rate [rad/s]"""
+    torques: np.ndarray
+    """(K, 12) actuator torques [N·m]"""
+    contacts: np.ndarray
+    """(K, 4) foot contacts"""
+    rewards: dict[str, float] = field(default_factory=dict)
+    """each reward term's mean over all worlds, per second of sim"""
+    latents: np.ndarray | None = None
+    """(K, H) activations of the policy's last hidden layer, when a policy is attached"""
+    iteration: int | None = None
+    """training iteration, when training"""
+
+
+def frame_from_env(env, worlds: np.ndarray, t: float, step: int, latents: np.ndarray | None,
+                   iteration: int | None) -> Frame:
+    c = env.command
+    cmd = np.concatenate([c.cmd[worlds], c.period_scale[worlds, None], c.amplitude_scale[worlds, None]], axis=1)
+    vel = np.concatenate([env.base_lin_vel[worlds, :2], env.base_ang_vel[worlds, 2:3]], axis=1)
+    return Frame(
+        t=t,
+        step=step,
+        worlds=worlds.copy(),
+        qpos=env.sim.qpos[worlds].copy(),
+        command=cmd.astype(np.float32),
+        gait=[GAIT_NAMES[i] for i in c.gait_idx[worlds]],
+        velocity=vel.astype(np.float32),
+        torques=env.torques[worlds].copy(),
+        contacts=env.contacts[worlds].copy(),
+        rewards={k: float(v.mean() / env.dt) for k, v in env.last_rewards.items()},
+        latents=None if latents is None else np.asarray(latents[worlds], dtype=np.float32),
+        iteration=iteration,
+    )
+
+
+class Kinematics:
+    """Body and site poses from qpos, one world at a time (cheap: only K worlds, at frame rate)."""
+
+    def __init__(self, model: mujoco.MjModel, site_names: tuple[str, ...] = ()):
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in site_names]
+
+    def __call__(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        k = qpos.shape[0]
+        nb = self.model.nbody
+        xpos, xmat = np.empty((k, nb, 3)), np.empty((k, nb, 3, 3))
+        site = np.empty((k, len(self.sites), 3))
+        for i in range(k):
+            self.data.qpos[:] = qpos[i]
+            mujoco.mj_kinematics(self.model, self.data)
+            xpos[i] = self.data.xpos
+            xmat[i] = self.data.xmat.reshape(nb, 3, 3)
+            site[i] = self.data.site_xpos[self.sites]
+        return xpos, xmat, site
+
+
+@dataclass
+class Sink:
+    push: Callable[[Frame], None]
+    rate: float | None = None
+    """frames per second of wall clock; None takes every step"""
+    last: float = 0.0
+
+
+class FrameStream:
+    """Turns env steps into frames for its sinks; attach with `env.step_listeners.append(stream)`."""
+
+    def __init__(self, num_shown: int, num_envs: int):
+        self.worlds = np.arange(min(num_shown, num_envs))
+        self.sinks: list[Sink] = []
+        self.latent_source: Callable[[], np.ndarray | None] = lambda: None
+        self.iteration: int | None = None
+        self.step = 0
+        self.lock = threading.Lock()
+
+    def add_sink(self, push: Callable[[Frame], None], rate: float | None = None) -> Sink:
+        s = Sink(push, rate)
+        with self.lock:
+            self.sinks.append(s)
+        return s
+
+    def remove_sink(self, sink: Sink) -> None:
+        with self.lock:
+            if sink in self.sinks:
+                self.sinks.remove(sink)
+
+    def __call__(self, env) -> None:
+        self.step += 1
+        now = time.perf_counter()
+        frame = None
+        with self.lock:
+            sinks = list(self.sinks)
+        for s in sinks:
+            if s.rate is not None and now - s.last < 1.0 / s.rate:
+                continue
+            s.last = now
+            if frame is None:
+                frame = frame_from_env(env, self.worlds, self.step * env.dt, self.step, self.latent_source(),
+                                       self.iteration)
+            s.push(frame)
+
+
+class LatestFrame:
+    """A one-slot mailbox: the producer never waits, the consumer takes the newest frame."""
+
+    def __init__(self):
+        self._frame: Frame | None = None
+        self._lock = threading.Lock()
+        self.count = 0
+
+    def __call__(self, frame: Frame) -> None:
+        with self._lock:
+            self._frame = frame
+            self.count += 1
+
+    def take(self) -> Frame | None:
+        with self._lock:
+            f, self._frame = self._frame, None
+            return f

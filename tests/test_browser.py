@@ -1,0 +1,128 @@
+"""The live lab in a real headless chromium (Debian's), driven by playwright."""
+
+import socket
+import time
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from leglab.app.lab import Lab
+from leglab.app.viewer import Viewer
+from leglab.core.config import EnvCfg
+from leglab.policies.ppo_cfg import PPOCfg
+
+pytestmark = pytest.mark.slow
+playwright = pytest.importorskip("playwright.sync_api")
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+         "--disable-background-networking", "--disable-component-update", "--no-first-run"]
+LABELS = ["Pause", "Step", "Reset", "speed", "world", "vx", "vy", "yaw rate", "period", "amplitude", "gait",
+          "apply to all", "vx actual", "save checkpoint", "checkpoint", "camera follow"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def lab_page(tmp_path_factory):
+    import os
+
+    if not os.path.exists(CHROMIUM):
+        pytest.skip("Debian chromium is not installed (apt install chromium)")
+    runs = tmp_path_factory.mktemp("runs")
+    lab = Lab(runs, train_cfg=EnvCfg(num_envs=32), num_shown=4, ppo=PPOCfg(num_steps_per_env=8))
+    viewer = Viewer(lab, port=free_port())
+    lab.start()
+    viewer.start()
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(viewer.url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        yield lab, viewer, page
+        browser.close()
+    lab.shutdown()
+    viewer.stop()
+
+
+def number_input(page, label: str):
+    """The number box beside a viser slider, found through its <label for=…>."""
+    for lab in page.locator("label", has_text=label).all():
+        if lab.inner_text().strip() == label:
+            row = lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
+            return row.locator("input:not([type=checkbox])").last
+    raise AssertionError(f"no control labelled {label!r}")
+
+
+def test_page_shows_webgl_canvas_and_every_label(lab_page):
+    _, _, page = lab_page
+    assert page.locator("canvas").count() >= 1
+    gl = page.evaluate("() => !!document.querySelector('canvas').getContext('webgl2')"
+                       " || !!document.querySelector('canvas').getContext('webgl')")
+    assert gl
+    text = page.inner_text("body")
+    missing = [lab for lab in LABELS if lab not in text]
+    assert not missing, f"labels missing from the page: {missing}"
+
+
+def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
+    lab, viewer, page = lab_page
+    box = number_input(page, "vx")
+    world = int(lab.stream.worlds[0])
+    latencies = []
+    for v in (0.8, -0.6, 0.3, 0.9, -0.2, 0.45, 0.7, -0.9, 0.1, 0.6):
+        box.fill(str(v))
+        t0 = time.perf_counter()
+        box.press("Enter")
+        deadline = t0 + 5.0
+        while abs(float(lab.env.command.cmd[world, 0]) - v) > 1e-3:
+            assert time.perf_counter() < deadline, f"vx={v} never reached the sim"
+            time.sleep(0.001)
+        latencies.append(time.perf_counter() - t0)
+    p95 = float(np.percentile(latencies, 95))
+    with capsys.disabled():
+        print(f"\nvx slider → sim command latency: median {1e3 * np.median(latencies):.0f} ms, p95 {1e3 * p95:.0f} ms")
+    # timing is reported, not enforced, here (a loaded CI machine); this bound only catches a stalled queue
+    assert p95 < 2.0
+    other = int(lab.stream.worlds[1])
+    assert abs(float(lab.env.command.cmd[other, 0]) - 0.6) > 1e-6, "apply to all is off: other worlds keep theirs"
+
+
+def test_out_of_range_value_from_a_page_is_clamped_on_the_server(lab_page):
+    lab, _, _ = lab_page
+    from leglab.app.lab import Change
+
+    got = []
+    lab.queue.put(Change("command", np.array([0]), "vx", 7.5, got.append))
+    lab.queue.put(Change("command", np.array([0]), "amplitude", -3.0, got.append))
+    lab.queue.put(Change("command", np.array([0]), "vx", float("nan"), got.append))
+    deadline = time.time() + 5
+    while len(got) < 3 and time.time() < deadline:
+        time.sleep(0.01)
+    assert got[0] == 1.0 and got[1] == 0.5 and isinstance(got[2], ValueError)
+    assert float(lab.env.command.cmd[0, 0]) == 1.0
+
+
+def test_screenshot_is_not_blank_and_robots_move(lab_page, tmp_path):
+    _, viewer, page = lab_page
+    time.sleep(2)
+    a = iio.imread(page.screenshot())
+    assert a.std() > 5.0
+    n0 = viewer.frames_shown
+    time.sleep(1.0)
+    assert viewer.frames_shown > n0 + 5, "the frame stream stalled"
+
+
+def test_page_frame_rate(lab_page, capsys):
+    _, _, page = lab_page
+    fps = page.evaluate("""() => new Promise(r => { let n = 0; const t0 = performance.now();
+        function f() { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);
+                       else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })""")
+    with capsys.disabled():
+        print(f"\npage frame rate with 4 robots, software WebGL, training alongside: {fps:.1f} fps")
+    assert fps >= 5.0
