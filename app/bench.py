@@ -26,7 +26,9 @@ def _timed(fn, seconds: float) -> tuple[int, float]:
     return n, time.perf_counter() - t0
 
 
-def limit_sps(robot: str, num_envs: int, decimation: int, seconds: float, bound: float | None = None) -> float:
+def limit_sps(
+    robot: str, num_envs: int, decimation: int, seconds: float, bound: float | None = None
+) -> float:
     """Batch stepping of the same model on all cores at the same decimation, nothing else.
 
     With `bound`, joint targets are q0 + bound·tanh(N(0, 1)), drawn ahead of time: the same target
@@ -61,21 +63,28 @@ def env_sps(cfg: EnvCfg, seconds: float) -> float:
     return n * env.num_envs / dt
 
 
-def train_sps(cfg: EnvCfg, iterations: int, listener=None) -> float:
-    """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up."""
+def train_sps(cfg: EnvCfg, iterations: int, record: bool = False) -> float:
+    """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
+
+    With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
+    """
     with tempfile.TemporaryDirectory() as d:
-        trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True)
-        if listener is not None:
-            listener(trainer)
+        trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True, record=record)
         trainer.run(iterations=1)
         t0 = time.perf_counter()
         trainer.run(iterations=iterations)
         dt = time.perf_counter() - t0
+        trainer.close()
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
 
 
-def run_bench(robot: str = "quadruped", num_envs: int = 512, seconds: float = 5.0, iterations: int = 6,
-              viewer: bool = False) -> dict:
+def run_bench(
+    robot: str = "quadruped",
+    num_envs: int = 512,
+    seconds: float = 5.0,
+    iterations: int = 6,
+    viewer: bool = False,
+) -> dict:
     if num_envs <= 0:
         raise ValueError(f"--num-envs must be positive, got {num_envs}")
     cfg = EnvCfg(robot=robot, num_envs=num_envs)
@@ -84,9 +93,18 @@ def run_bench(robot: str = "quadruped", num_envs: int = 512, seconds: float = 5.
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds)
     env = env_sps(cfg, seconds)
     train = train_sps(cfg, iterations)
-    res = {"limit_sps": lim, "env_sps": env, "train_sps": train, "num_envs": num_envs,
-           "limit_standing_sps": standing,
-           "env_ratio": env / lim, "train_ratio": train / lim}
+    res = {
+        "limit_sps": lim,
+        "env_sps": env,
+        "train_sps": train,
+        "num_envs": num_envs,
+        "limit_standing_sps": standing,
+        "env_ratio": env / lim,
+        "train_ratio": train / lim,
+    }
+    if record:
+        res["record_train_sps"] = train_sps(cfg, iterations, record=True)
+        res["record_ratio"] = res["record_train_sps"] / train
     if viewer:
         res["viewer_train_sps"], info = viewer_train_sps(cfg, iterations)
         res["viewer_ratio"] = res["viewer_train_sps"] / train
@@ -103,8 +121,12 @@ class HeadlessClient:
         import viser
         from websockets.sync.client import connect
 
-        self.ws = connect(url.replace("http://", "ws://"), subprotocols=[f"viser-v{viser.__version__}"],
-                          max_size=None, compression=None)
+        self.ws = connect(
+            url.replace("http://", "ws://"),
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+            compression=None,
+        )
         self.bytes = 0
         self.messages = 0
         self._thread = threading.Thread(target=self._drain, daemon=True)
@@ -130,7 +152,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[flo
     from .viewer import Viewer
 
     with tempfile.TemporaryDirectory() as d:
-        lab = Lab(Path(d), train_cfg=cfg, num_shown=shown)
+        lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]

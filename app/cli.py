@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,6 +13,8 @@ import tyro
 
 from ..core.config import ACTIONS, ActionCfg, EnvCfg
 from ..policies.checkpoints import CheckpointError
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering needs no display
 
 
 @dataclass
@@ -32,6 +35,8 @@ class Train:
     """default: runs/<robot>_<gait>_<action>"""
     resume: bool = False
     """continue from the latest checkpoint in the run folder"""
+    no_record: bool = False
+    """do not write session.rrd"""
 
     def __call__(self) -> None:
         from ..policies.ppo_cfg import PPOCfg
@@ -45,18 +50,26 @@ class Train:
             raise ValueError(f"--minutes must be positive, got {self.minutes}")
         if self.action not in ACTIONS:
             raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
-        cfg = EnvCfg(robot=self.robot, gait=self.gait, num_envs=self.num_envs, seed=self.seed,
-                     action=ActionCfg(kind=self.action))
+        cfg = EnvCfg(
+            robot=self.robot,
+            gait=self.gait,
+            num_envs=self.num_envs,
+            seed=self.seed,
+            action=ActionCfg(kind=self.action),
+        )
         cfg.validate()
         run_dir = self.run_dir or default_run_dir(self.robot, self.gait, self.action)
         minutes = self.minutes if self.iterations is None and self.minutes is not None else None
         if self.iterations is None and minutes is None:
             minutes = 3.0
-        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume)
+        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, record=not self.no_record)
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
         print(f"training {self.robot} {self.gait} ({self.action}) with {self.num_envs} worlds → {run_dir}")
-        ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
+        try:
+            ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
+        finally:
+            trainer.close()
         onnx = trainer.export_onnx()
         print(f"saved {ckpt} and {onnx}; unstable worlds reset: {trainer.env.unstable_count}")
 
@@ -104,14 +117,18 @@ class Bench:
     """PPO iterations to time"""
     viewer: bool = False
     """also time training while the browser lab streams 16 worlds to a headless client"""
+    record: bool = False
+    """also time training while session.rrd records 16 worlds at every step"""
     json: bool = False
 
     def __call__(self) -> None:
         from .bench import run_bench
 
-        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations, self.viewer)
+        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations, self.viewer, self.record)
         lim = res["limit_sps"]
-        print(f"physics limit : {lim:10.0f} env steps/s  (random targets; {res['limit_standing_sps']:.0f} standing still)")
+        print(
+            f"physics limit : {lim:10.0f} env steps/s  (random targets; {res['limit_standing_sps']:.0f} standing still)"
+        )
         print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
         print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
         if self.json:
@@ -138,6 +155,8 @@ class Serve:
     """stop training after this long and play the result; default: train until stopped"""
     runs: Path = Path("runs")
     """the runs folder: checkpoints the page can pick come only from here"""
+    no_record: bool = False
+    """do not write session.rrd"""
 
     def __call__(self) -> None:
         from .serve import serve
@@ -146,9 +165,11 @@ class Serve:
             raise ValueError("--num-envs and --shown must be positive")
         if self.action not in ACTIONS:
             raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
-        cfg = EnvCfg(robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action))
+        cfg = EnvCfg(
+            robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action)
+        )
         cfg.validate()
-        serve(cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs)
+        serve(cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record)
 
 
 @dataclass
@@ -160,9 +181,89 @@ class Play:
     port: int = 8080
     shown: int = 16
     runs: Path = Path("runs")
+    no_record: bool = False
+    """do not write session.rrd"""
 
     def __call__(self) -> None:
-        Serve(run_dir=self.run_dir, host=self.host, port=self.port, shown=self.shown, runs=self.runs)()
+        Serve(run_dir=self.run_dir, host=self.host, port=self.port, shown=self.shown, runs=self.runs,
+              no_record=self.no_record)()
+
+
+@dataclass
+class Replay:
+    """Open a recorded session (.rrd) in the browser lab: timeline, seek, speed; commands read-only."""
+
+    file: tyro.conf.Positional[Path]
+    host: str = "127.0.0.1"
+    port: int = 8080
+
+    def __call__(self) -> None:
+        import time
+
+        from .replay import read_recording
+        from .viewer import Viewer, check_port
+
+        check_port(self.host, self.port)
+        robot, frames = read_recording(self.file)
+        viewer = Viewer(host=self.host, port=self.port, replay=(robot, frames))
+        viewer.start()
+        print(f"leglab replay: {viewer.url}  ({len(frames)} frames, {viewer.replay.duration:.1f} s of {self.file})")
+        try:
+            while True:
+                time.sleep(0.5)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            viewer.stop()
+
+
+@dataclass
+class Render:
+    """Render a policy (--run-dir) or a recording (--rrd) offscreen to MP4 or PNG; no display or GPU needed."""
+
+    out: Path
+    """video.mp4 (or .gif/.webm), or frame.png for a still"""
+    run_dir: Path | None = None
+    rrd: Path | None = None
+    seconds: float = 5.0
+    width: int = 640
+    height: int = 480
+    vx: float = 0.5
+    vy: float = 0.0
+    yaw: float = 0.0
+    period_scale: float = 1.0
+    amplitude_scale: float = 1.0
+    world: int = 0
+    """which shown world of a recording"""
+
+    def __call__(self) -> None:
+        from .render import render_policy, render_recording
+
+        if (self.run_dir is None) == (self.rrd is None):
+            raise ValueError("give exactly one of --run-dir or --rrd")
+        if self.width <= 0 or self.height <= 0:
+            raise ValueError("--width and --height must be positive")
+        if self.rrd is not None:
+            out = render_recording(self.rrd, self.out, self.width, self.height, self.world, self.seconds)
+        else:
+            out = render_policy(self.run_dir, self.out, self.seconds, self.width, self.height, self.vx, self.vy,
+                                self.yaw, self.period_scale, self.amplitude_scale)
+        print(f"wrote {out}")
+
+
+@dataclass
+class ExportHtml:
+    """Write one self-contained HTML page of a recorded scene (viser's scene serializer); opens offline."""
+
+    file: tyro.conf.Positional[Path]
+    out: Path = Path("page.html")
+    fps: float = 25.0
+    max_seconds: float = 60.0
+
+    def __call__(self) -> None:
+        from .export_html import export_html
+
+        print(f"wrote {export_html(self.file, self.out, self.fps, self.max_seconds)}")
 
 
 Commands = (
@@ -171,6 +272,9 @@ Commands = (
     | Annotated[Bench, tyro.conf.subcommand("bench")]
     | Annotated[Serve, tyro.conf.subcommand("serve")]
     | Annotated[Play, tyro.conf.subcommand("play")]
+    | Annotated[Replay, tyro.conf.subcommand("replay")]
+    | Annotated[Render, tyro.conf.subcommand("render")]
+    | Annotated[ExportHtml, tyro.conf.subcommand("export-html")]
 )
 
 
@@ -181,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cmd = tyro.cli(Commands, args=argv, prog="leglab")
         cmd()
-    except (ValueError, CheckpointError, OSError) as e:
+    except (ValueError, CheckpointError, OSError, RuntimeError) as e:
         print(f"leglab: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -18,7 +18,7 @@ import torch
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
-from ..core.frames import FrameStream
+from ..core.recorder import attach
 from ..policies.checkpoints import CheckpointError, list_checkpoints
 from ..policies.policy import Policy, load_policy, run_env_cfg
 from ..policies.ppo_cfg import PPOCfg
@@ -41,9 +41,17 @@ class Change:
 class Lab:
     """Owns the env, the trainer or the policy, the frame stream and the control queue."""
 
-    def __init__(self, runs_root: Path, run_dir: Path | None = None, train_cfg: EnvCfg | None = None,
-                 num_shown: int = 16, train_minutes: float | None = None, train_iterations: int | None = None,
-                 ppo: PPOCfg | None = None):
+    def __init__(
+        self,
+        runs_root: Path,
+        run_dir: Path | None = None,
+        train_cfg: EnvCfg | None = None,
+        num_shown: int = 16,
+        train_minutes: float | None = None,
+        train_iterations: int | None = None,
+        ppo: PPOCfg | None = None,
+        record: bool = True,
+    ):
         self.runs_root = Path(runs_root).resolve()
         self.runs_root.mkdir(parents=True, exist_ok=True)
         self.queue: queue.Queue[Change] = queue.Queue()
@@ -63,7 +71,8 @@ class Lab:
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait}_{cfg.action.kind}"
-            self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True)
+            self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record,
+                                   num_shown=num_shown)
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
             self._hook_latents(self.trainer.runner.alg.actor)
@@ -77,9 +86,13 @@ class Lab:
             self.env = VelocityEnv(cfg)
             self.policy = load_policy(self.run_dir, self.env.get_observations(), self.env.num_actions)
             self._hook_latents(self.policy.actor)
-        self.stream = FrameStream(num_shown, self.env.num_envs)
+        if self.trainer is not None:
+            self.stream, self.recorder = self.trainer.stream, self.trainer.recorder
+        else:
+            stamp = time.strftime("%Y%m%d-%H%M%S")
+            rrd = self.runs_root / f"play_{self.run_dir.name}_{stamp}" / "session.rrd" if record else None
+            self.stream, self.recorder = attach(self.env, num_shown, rrd, f"playing `{self.run_dir}`")
         self.stream.latent_source = lambda: self._latents
-        self.env.step_listeners.append(self.stream)
         self.env.step_listeners.append(self._between_steps)
         self.tsne = TsneWorker(lambda emb: None)
         self._last_tsne_sample = 0.0
@@ -119,8 +132,11 @@ class Lab:
         while not self.stop.is_set():
             t0 = time.perf_counter()
             with torch.inference_mode():
-                actions = self.policy(obs) if self.policy is not None else torch.zeros(
-                    self.env.num_envs, self.env.num_actions)
+                actions = (
+                    self.policy(obs)
+                    if self.policy is not None
+                    else torch.zeros(self.env.num_envs, self.env.num_actions)
+                )
             obs, _, _, _ = self.env.step(actions)
             if self.policy is not None and self.policy.obs_changed:
                 obs, self.policy.obs_changed = self.env.get_observations(), False
@@ -212,6 +228,11 @@ class Lab:
     def _on_iteration(self, stats: IterationStats) -> None:
         self.train_stats = stats
         self.stream.iteration = stats.iteration
+
+    def close(self) -> None:
+        """Finish the recording (after shutdown)."""
+        if self.recorder is not None:
+            self.recorder.close()
 
     def shutdown(self) -> None:
         self.stop.set()

@@ -19,8 +19,20 @@ if TYPE_CHECKING:
 
 LEGS = ("FL", "FR", "RL", "RR")
 JOINTS = ("hip", "thigh", "calf")
-COLORS = ("#e6194b", "#3cb44b", "#4363d8", "#f58231", "#911eb4", "#42d4f4", "#f032e6", "#bfef45",
-          "#fabed4", "#469990", "#dcbeff", "#9a6324")
+COLORS = (
+    "#e6194b",
+    "#3cb44b",
+    "#4363d8",
+    "#f58231",
+    "#911eb4",
+    "#42d4f4",
+    "#f032e6",
+    "#bfef45",
+    "#fabed4",
+    "#469990",
+    "#dcbeff",
+    "#9a6324",
+)
 NUM_LATENT = 6
 
 
@@ -37,23 +49,31 @@ def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
 class Plots:
     """One page's charts; `update(history, world)` redraws them for that page's selected world."""
 
-    def __init__(self, gui: viser.GuiApi, lab: Lab):
-        self.reward_names = [n for n, _, _ in lab.env.reward_terms]
+    def __init__(self, gui: viser.GuiApi, reward_names: list[str]):
+        self.reward_names = list(reward_names)
         z = (np.zeros(2),)
         self.charts: dict[str, viser.GuiUplotHandle] = {}
         with gui.add_folder("Plots"):
-            self.charts["rewards"] = gui.add_uplot(z * (1 + len(self.reward_names)),
-                                                   _series(self.reward_names), title="reward terms [1/s]",
-                                                   aspect=1.6)
+            self.charts["rewards"] = gui.add_uplot(
+                z * (1 + len(self.reward_names)),
+                _series(self.reward_names),
+                title="reward terms [1/s]",
+                aspect=1.6,
+            )
             names = ["vx cmd", "vx", "vy cmd", "vy", "yaw cmd", "yaw"]
-            self.charts["tracking"] = gui.add_uplot(z * 7, _series(names, {0, 2, 4}),
-                                                    title="commanded vs actual", aspect=1.6)
+            self.charts["tracking"] = gui.add_uplot(
+                z * 7, _series(names, {0, 2, 4}), title="commanded vs actual", aspect=1.6
+            )
             for leg in LEGS:
-                self.charts[leg] = gui.add_uplot(z * 4, _series([f"{leg} {j}" for j in JOINTS]),
-                                                 title=f"{leg} torques [N·m]", aspect=2.2)
-            self.charts["latents"] = gui.add_uplot(z * (1 + NUM_LATENT),
-                                                   _series([f"unit {i}" for i in range(NUM_LATENT)]),
-                                                   title="latent neurons (last hidden layer)", aspect=1.6)
+                self.charts[leg] = gui.add_uplot(
+                    z * 4, _series([f"{leg} {j}" for j in JOINTS]), title=f"{leg} torques [N·m]", aspect=2.2
+                )
+            self.charts["latents"] = gui.add_uplot(
+                z * (1 + NUM_LATENT),
+                _series([f"unit {i}" for i in range(NUM_LATENT)]),
+                title="latent neurons (last hidden layer)",
+                aspect=1.6,
+            )
         self.units: np.ndarray | None = None
 
     def update(self, history: deque[Frame], k: int) -> None:
@@ -100,8 +120,12 @@ class TrainingPanel:
         def _(_):
             def reply(r):
                 ok = not isinstance(r, Exception)
-                self.st.client.add_notification("checkpoint saved" if ok else "save failed", str(r),
-                                                color="green" if ok else "red", auto_close_seconds=5)
+                self.st.client.add_notification(
+                    "checkpoint saved" if ok else "save failed",
+                    str(r),
+                    color="green" if ok else "red",
+                    auto_close_seconds=5,
+                )
                 self.refresh_choices()
 
             lab.queue.put(Change("save", reply=reply))
@@ -115,8 +139,9 @@ class TrainingPanel:
                 if isinstance(r, Exception):
                     self.st.client.add_notification("checkpoint failed to load", str(r), color="red")
                 else:
-                    self.st.client.add_notification("playing checkpoint", str(r), color="green",
-                                                    auto_close_seconds=5)
+                    self.st.client.add_notification(
+                        "playing checkpoint", str(r), color="green", auto_close_seconds=5
+                    )
 
             lab.queue.put(Change("checkpoint", value=h["checkpoint"].value, reply=reply))
 
@@ -140,8 +165,10 @@ class TrainingPanel:
         if lab.mode == "play" or s is None:
             src = lab.policy.checkpoint if lab.policy else "training starts…"
             return f"**mode** {lab.mode}  \n**policy** `{src}`"
-        return (f"**mode** training  \n**iteration** {s.iteration}  \n**env steps/s** {s.steps_per_s:,.0f}  \n"
-                f"**mean reward** {s.mean_reward:.2f}  \n**mean episode length** {s.mean_episode_length:.0f}")
+        return (
+            f"**mode** training  \n**iteration** {s.iteration}  \n**env steps/s** {s.steps_per_s:,.0f}  \n"
+            f"**mean reward** {s.mean_reward:.2f}  \n**mean episode length** {s.mean_episode_length:.0f}"
+        )
 
 
 class TsnePanel:
@@ -185,10 +212,14 @@ class TsnePanel:
             labels = np.array(emb.labels)
             for lab in sorted(set(emb.labels)):
                 m = labels == lab
-                fig.add_trace(go.Scattergl(x=emb.points[m, 0], y=emb.points[m, 1], mode="markers",
-                                           name=lab, marker={"size": 5}))
-        fig.update_layout(margin={"l": 10, "r": 10, "t": 30, "b": 10}, title="latents (t-SNE)",
-                          legend={"orientation": "h"})
+                fig.add_trace(
+                    go.Scattergl(
+                        x=emb.points[m, 0], y=emb.points[m, 1], mode="markers", name=lab, marker={"size": 5}
+                    )
+                )
+        fig.update_layout(
+            margin={"l": 10, "r": 10, "t": 30, "b": 10}, title="latents (t-SNE)", legend={"orientation": "h"}
+        )
         return fig
 
     def _show(self, emb: Embedding) -> None:

@@ -10,17 +10,37 @@ from .lab import Lab
 from .viewer import Viewer, check_port
 
 
-def serve(cfg: EnvCfg, run_dir: Path | None, host: str, port: int, shown: int, minutes: float | None,
-          runs: Path) -> None:
+def serve(
+    cfg: EnvCfg,
+    run_dir: Path | None,
+    host: str,
+    port: int,
+    shown: int,
+    minutes: float | None,
+    runs: Path,
+    record: bool = True,
+) -> None:
     check_port(host, port)  # before minutes of setup, not after
     print("building the simulation…", flush=True)
-    lab = Lab(runs, run_dir=run_dir, train_cfg=cfg if run_dir is None else None, num_shown=shown,
-              train_minutes=minutes)
+    lab = Lab(
+        runs,
+        run_dir=run_dir,
+        train_cfg=cfg if run_dir is None else None,
+        num_shown=shown,
+        train_minutes=minutes,
+        record=record,
+    )
     viewer = Viewer(lab, host=host, port=port)
     lab.start()
     viewer.start()
-    what = f"playing {run_dir}" if run_dir else f"training {cfg.robot} {cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
+    what = (
+        f"playing {run_dir}"
+        if run_dir
+        else f"training {cfg.robot} {cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
+    )
     print(f"leglab lab: {viewer.url}  ({what}; Ctrl-C to stop)", flush=True)
+    if lab.recorder is not None:
+        print(f"recording to {lab.recorder.path}", flush=True)
     try:
         while lab.thread.is_alive():
             time.sleep(0.5)
@@ -30,4 +50,5 @@ def serve(cfg: EnvCfg, run_dir: Path | None, host: str, port: int, shown: int, m
         lab.shutdown()
         if lab.trainer is not None:
             print(f"saved {lab.trainer.save()}", flush=True)
+        lab.close()
         viewer.stop()

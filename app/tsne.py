@@ -23,11 +23,15 @@ def embed(latents: np.ndarray, labels: list[str], seed: int = 0) -> Embedding:
 
     x = np.asarray(latents, dtype=np.float32)
     if x.ndim != 2 or len(labels) != x.shape[0]:
-        raise ValueError(f"latents must be (M, H) with one label each; got {x.shape} and {len(labels)} labels")
+        raise ValueError(
+            f"latents must be (M, H) with one label each; got {x.shape} and {len(labels)} labels"
+        )
     if x.shape[0] < 5:
         raise ValueError(f"t-SNE needs at least 5 samples, got {x.shape[0]}")
     perplexity = float(min(30.0, (x.shape[0] - 1) / 3))
-    pts = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed, max_iter=500).fit_transform(x)
+    pts = TSNE(
+        n_components=2, perplexity=perplexity, init="pca", random_state=seed, max_iter=500
+    ).fit_transform(x)
     return Embedding(pts.astype(np.float32), list(labels))
 
 

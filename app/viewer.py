@@ -18,7 +18,7 @@ from mjviser import ViserMujocoScene
 
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame
 from .lab import Change, Lab
-from .panels import Plots, TsnePanel, TrainingPanel
+from .panels import Plots, TrainingPanel, TsnePanel
 
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
@@ -30,8 +30,10 @@ def check_port(host: str, port: int) -> None:
         try:
             s.bind((host, port))
         except OSError as e:
-            raise OSError(f"cannot listen on {host}:{port} ({e.strerror}); is another lab running? "
-                          f"pick another port with --port") from None
+            raise OSError(
+                f"cannot listen on {host}:{port} ({e.strerror}); is another lab running? "
+                f"pick another port with --port"
+            ) from None
 
 
 @dataclass
@@ -49,29 +51,54 @@ class ClientState:
 
 
 class Viewer:
-    def __init__(self, lab: Lab, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0):
+    def __init__(self, lab: Lab | None = None, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0,
+                 replay: tuple[str, list[Frame]] | None = None):
+        """Show a live `lab`, or a recording: `replay` = (robot id, frames) from `read_recording`."""
         check_port(host, port)
         self.lab = lab
         self.rate = rate
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
-        model = lab.env.sim.model
-        k = len(lab.stream.worlds)
+        self.mailbox = LatestFrame()
+        if lab is not None:
+            model, robot = lab.env.sim.model, lab.env.robot
+            k = len(lab.stream.worlds)
+            self.sink = lab.stream.add_sink(self.mailbox, rate=rate)
+            self.reward_names = [n for n, _, _ in lab.env.reward_terms]
+            self.replay = None
+        else:
+            from ..robots import get_robot
+            from .replay import Replay
+
+            robot = get_robot(replay[0])
+            model = robot.load_model()
+            k = replay[1][0].qpos.shape[0]
+            self.reward_names = list(replay[1][0].rewards)
+            self.replay = Replay(replay[1], self.mailbox)
         self.num_shown = k
         self.scene = ViserMujocoScene(self.server, model, k)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
-        self.kin = Kinematics(model, lab.env.robot.foot_sites)
-        self.mailbox = LatestFrame()
-        self.sink = lab.stream.add_sink(self.mailbox, rate=rate)
+        self.kin = Kinematics(model, robot.foot_sites)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
         self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
         self.poses: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
         self.clients: dict[int, ClientState] = {}
         self.clients_lock = threading.Lock()
         self.frames_shown = 0
+        self.errors = 0
+        self.last_error = ""
         self.trail_handle = self.server.scene.add_line_segments(
-            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=0.006)
-        self.tsne = TsnePanel(lab.tsne)
+            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=0.006
+        )
+        self.tsne = TsnePanel(lab.tsne) if lab is not None else None
+        if lab is not None and lab.recorder is not None:  # t-SNE snapshots go into the recording too
+            show, rec = lab.tsne.on_result, lab.recorder
+
+            def show_and_record(emb):
+                show(emb)
+                rec.log_tsne(lab.stream.step * lab.env.dt, emb.points, emb.labels)
+
+            lab.tsne.on_result = show_and_record
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
         self._stop = threading.Event()
@@ -100,14 +127,18 @@ class Viewer:
         return np.array([int(self.lab.stream.worlds[st.world])])
 
     def _build_gui(self, st: ClientState) -> None:
+        if self.replay is not None:
+            self._build_replay_gui(st)
+            return
         gui, h, lab = st.client.gui, st.handles, self.lab
         with gui.add_folder("Playback"):
             h["Pause"] = gui.add_checkbox("Pause", lab.paused.is_set())
             h["Step"] = gui.add_button("Step")
             h["Reset"] = gui.add_button("Reset")
             h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, lab.speed)
-            h["world"] = gui.add_slider("world", 0, max(self.num_shown - 1, 1), 1, 0,
-                                        disabled=self.num_shown <= 1)
+            h["world"] = gui.add_slider(
+                "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
+            )
             h["camera follow"] = gui.add_checkbox("camera follow", True)
 
         @h["Pause"].on_update
@@ -146,8 +177,45 @@ class Viewer:
             h["vx actual"] = gui.add_number("vx actual", 0.0, step=0.01, disabled=True)
         self._sync_commands(st)
         TrainingPanel(self, st).build()
-        st.plots = Plots(gui, lab)
+        st.plots = Plots(gui, self.reward_names)
         self.tsne.build(gui, st.client)
+
+    def _build_replay_gui(self, st: ClientState) -> None:
+        """Timeline controls and the recorded commands, read-only."""
+        gui, h, rp = st.client.gui, st.handles, self.replay
+        with gui.add_folder("Timeline"):
+            h["Pause"] = gui.add_checkbox("Pause", rp.paused.is_set())
+            h["time"] = gui.add_slider("time", 0.0, max(rp.duration, 0.02), 0.02, 0.0)
+            h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, rp.speed)
+            h["world"] = gui.add_slider("world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1)
+            h["camera follow"] = gui.add_checkbox("camera follow", True)
+
+        @h["Pause"].on_update
+        def _(_):
+            rp.paused.set() if h["Pause"].value else rp.paused.clear()
+
+        @h["time"].on_update
+        def _(_):
+            if not st.syncing:
+                rp.seek(float(h["time"].value))
+
+        @h["speed"].on_update
+        def _(_):
+            rp.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
+
+        @h["world"].on_update
+        def _(_):
+            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
+
+        @h["camera follow"].on_update
+        def _(_):
+            st.follow = bool(h["camera follow"].value)
+
+        with gui.add_folder("Recorded commands"):
+            for label in COMMAND_LABELS:
+                h[label] = gui.add_number(label, 0.0, step=0.01, disabled=True)
+            h["vx actual"] = gui.add_number("vx actual", 0.0, step=0.01, disabled=True)
+        st.plots = Plots(gui, self.reward_names)
 
     def _command_cb(self, st: ClientState, label: str):
         def cb(event) -> None:
@@ -158,8 +226,9 @@ class Viewer:
 
             def reply(applied) -> None:
                 if isinstance(applied, Exception):
-                    st.client.add_notification("command rejected", str(applied), color="red",
-                                               auto_close_seconds=5)
+                    st.client.add_notification(
+                        "command rejected", str(applied), color="red", auto_close_seconds=5
+                    )
                 elif applied != handle.value:  # clamped on the server: show what the sim uses
                     st.syncing = True
                     handle.value = applied
@@ -183,11 +252,16 @@ class Viewer:
     # -- the stream loop ---------------------------------------------------------------------------
     def start(self) -> None:
         self.thread.start()
+        if self.replay is not None:
+            self.replay.start()
 
     def stop(self) -> None:
         self._stop.set()
         self.thread.join(timeout=5)
-        self.lab.stream.remove_sink(self.sink)
+        if self.replay is not None:
+            self.replay.stop()
+        else:
+            self.lab.stream.remove_sink(self.sink)
         self.server.stop()
 
     def _loop(self) -> None:
@@ -200,10 +274,13 @@ class Viewer:
             if frame is not None:
                 try:
                     self.show(frame, plots=tick % slow_every == 0)
-                except Exception as e:  # a page that vanished mid-update must not stop the stream
-                    if not isinstance(e, (KeyError, RuntimeError, ConnectionError)):
-                        raise
+                except Exception as e:  # a page that vanished mid-update must never stop the stream
+                    self.errors += 1
+                    self.last_error = repr(e)
                 tick += 1
+            if self.lab is None:
+                self._stop.wait(max(period - (time.perf_counter() - t0), 0.001))
+                continue
             self.tsne.tick(t0)
             while not self.lab.notices.empty():
                 title, body = self.lab.notices.get()
@@ -246,6 +323,13 @@ class Viewer:
             st.syncing = False
             self._show_paths(st)
             st.plots.update(self.history, k)
+            if self.replay is not None:
+                st.syncing = True
+                st.handles["time"].value = round(self.replay.t, 2)
+                for i, label in enumerate(COMMAND_LABELS):
+                    st.handles[label].value = round(float(frame.command[k, i]), 3)
+                st.syncing = False
+                return
             st.handles["_training_tick"]()
             if time.perf_counter() - st.last_user_change > 1.0:
                 self._sync_commands(st)  # resampled commands show, but never under a user's drag
@@ -255,7 +339,7 @@ class Viewer:
         if len(self.poses) < 2:
             return
         k = st.world
-        frames = list(self.history)[-len(self.poses):]
+        frames = list(self.history)[-len(self.poses) :]
         p = self.poses[0][k, :3].astype(np.float64).copy()
         w, x, y, z = self.poses[0][k, 3:7]
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))

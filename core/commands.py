@@ -62,13 +62,25 @@ class VelocityCommand:
         self.timer += dt
         self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s))
 
-    def set_fixed(self, vx: float, vy: float, yaw: float, period_scale: float = 1.0,
-                  amplitude_scale: float = 1.0, gait: str | None = None) -> None:
+    def set_fixed(
+        self,
+        vx: float,
+        vy: float,
+        yaw: float,
+        period_scale: float = 1.0,
+        amplitude_scale: float = 1.0,
+        gait: str | None = None,
+    ) -> None:
         """Hold every world at one command (evaluation)."""
         self.resample = False
         ids = np.arange(self.n)
-        for label, v in (("vx", vx), ("vy", vy), ("yaw rate", yaw), ("period", period_scale),
-                         ("amplitude", amplitude_scale)):
+        for label, v in (
+            ("vx", vx),
+            ("vy", vy),
+            ("yaw rate", yaw),
+            ("period", period_scale),
+            ("amplitude", amplitude_scale),
+        ):
             self.apply(ids, label, v)
         if gait is not None:
             self.apply(ids, "gait", gait)
@@ -89,7 +101,9 @@ class VelocityCommand:
         """Clamp `value` to the control's range and write it to worlds `ids`; return what was written."""
         ctl = {c.label: c for c in self.controls()}.get(label)
         if ctl is None:
-            raise ValueError(f"unknown command {label!r}; valid: {', '.join(c.label for c in self.controls())}")
+            raise ValueError(
+                f"unknown command {label!r}; valid: {', '.join(c.label for c in self.controls())}"
+            )
         ids = np.asarray(ids, dtype=np.int64)
         self.held[ids] = True
         if ctl.kind == "dropdown":
@@ -114,5 +128,12 @@ class VelocityCommand:
     def value(self, world: int, label: str) -> float | str:
         if label == "gait":
             return GAIT_NAMES[int(self.gait_idx[world])]
-        return float({"vx": self.cmd[world, 0], "vy": self.cmd[world, 1], "yaw rate": self.cmd[world, 2],
-                      "period": self.period_scale[world], "amplitude": self.amplitude_scale[world]}[label])
+        return float(
+            {
+                "vx": self.cmd[world, 0],
+                "vy": self.cmd[world, 1],
+                "yaw rate": self.cmd[world, 2],
+                "period": self.period_scale[world],
+                "amplitude": self.amplitude_scale[world],
+            }[label]
+        )

@@ -56,7 +56,7 @@ class RewardCfg:
             "dof_acc_l2": -2.5e-7,
             "collision": -1.0,
             # keeps the feet on the gait's schedule (Walk These Ways' contact term)
-            "gait_contact": 1.0,
+            "gait_contact": 0.5,
         }
     )
     """reward term name (a function in core.rewards) → weight; each term is multiplied by the env dt"""

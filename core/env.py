@@ -49,10 +49,14 @@ class VelocityEnv(VecEnv):
         self.q_high = m.jnt_range[1:, 1].astype(np.float32)
         self.foot_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.foot_sensors])
         self.trunk_idx = self.sim.sensor(self.robot.trunk_sensor)
-        self.undesired_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.undesired_contact_sensors])
+        self.undesired_idx = np.concatenate(
+            [self.sim.sensor(s) for s in self.robot.undesired_contact_sensors]
+        )
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
-        self.reward_terms = [(n, get_term(n), w * self.dt) for n, w in cfg.rewards.weights.items() if w != 0.0]
+        self.reward_terms = [
+            (n, get_term(n), w * self.dt) for n, w in cfg.rewards.weights.items() if w != 0.0
+        ]
 
         # domain randomisation: foot friction per world (feet have priority, so theirs is used)
         foot_geoms = [mujoco_id(m, "geom", s) for s in self.robot.foot_sites]

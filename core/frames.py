@@ -48,10 +48,13 @@ class Frame:
     """training iteration, when training"""
 
 
-def frame_from_env(env, worlds: np.ndarray, t: float, step: int, latents: np.ndarray | None,
-                   iteration: int | None) -> Frame:
+def frame_from_env(
+    env, worlds: np.ndarray, t: float, step: int, latents: np.ndarray | None, iteration: int | None
+) -> Frame:
     c = env.command
-    cmd = np.concatenate([c.cmd[worlds], c.period_scale[worlds, None], c.amplitude_scale[worlds, None]], axis=1)
+    cmd = np.concatenate(
+        [c.cmd[worlds], c.period_scale[worlds, None], c.amplitude_scale[worlds, None]], axis=1
+    )
     vel = np.concatenate([env.base_lin_vel[worlds, :2], env.base_ang_vel[worlds, 2:3]], axis=1)
     return Frame(
         t=t,
@@ -96,7 +99,8 @@ class Sink:
     push: Callable[[Frame], None]
     rate: float | None = None
     """frames per second of wall clock; None takes every step"""
-    last: float = 0.0
+    due: float = 0.0
+    """wall-clock time [s] the next frame is due"""
 
 
 class FrameStream:
@@ -128,12 +132,15 @@ class FrameStream:
         with self.lock:
             sinks = list(self.sinks)
         for s in sinks:
-            if s.rate is not None and now - s.last < 1.0 / s.rate:
-                continue
-            s.last = now
+            if s.rate is not None:
+                if now < s.due:
+                    continue
+                # keep the average rate when steps arrive at a period that does not divide the frame period
+                s.due = max(s.due + 1.0 / s.rate, now - 0.5 / s.rate)
             if frame is None:
-                frame = frame_from_env(env, self.worlds, self.step * env.dt, self.step, self.latent_source(),
-                                       self.iteration)
+                frame = frame_from_env(
+                    env, self.worlds, self.step * env.dt, self.step, self.latent_source(), self.iteration
+                )
             s.push(frame)
 
 

@@ -27,8 +27,14 @@ class BatchSim:
     substeps; sensors then describe the state one substep before the end, as mj_step leaves them.
     """
 
-    def __init__(self, robot: RobotCfg, num_worlds: int, decimation: int = 4, nthread: int = 0,
-                 model: mujoco.MjModel | None = None):
+    def __init__(
+        self,
+        robot: RobotCfg,
+        num_worlds: int,
+        decimation: int = 4,
+        nthread: int = 0,
+        model: mujoco.MjModel | None = None,
+    ):
         if num_worlds <= 0:
             raise ValueError(f"num_worlds must be positive, got {num_worlds}")
         self.robot = robot

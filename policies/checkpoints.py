@@ -27,7 +27,9 @@ def list_checkpoints(run_dir: Path) -> list[Path]:
 def latest_checkpoint(run_dir: Path) -> Path:
     ckpts = list_checkpoints(run_dir)
     if not ckpts:
-        raise CheckpointError(f"no checkpoint (model_*.pt) in {run_dir}; train first with `leglab train --run-dir {run_dir}`")
+        raise CheckpointError(
+            f"no checkpoint (model_*.pt) in {run_dir}; train first with `leglab train --run-dir {run_dir}`"
+        )
     return ckpts[-1]
 
 
@@ -35,7 +37,9 @@ def load_checkpoint(path: Path) -> dict:
     try:
         d = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
-        raise CheckpointError(f"checkpoint {path} is corrupt or not a leglab checkpoint ({type(e).__name__}: {e})") from e
+        raise CheckpointError(
+            f"checkpoint {path} is corrupt or not a leglab checkpoint ({type(e).__name__}: {e})"
+        ) from e
     if not isinstance(d, dict) or "actor_state_dict" not in d:
         raise CheckpointError(f"checkpoint {path} holds no actor weights")
     return d

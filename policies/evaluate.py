@@ -23,8 +23,14 @@ class EvalCommand:
     """None keeps the gait the policy was trained on"""
 
 
-def evaluate(run_dir: Path, command: EvalCommand, seconds: float = 20.0, num_envs: int = 64,
-             warmup_s: float = 1.0, seed: int = 12345) -> dict:
+def evaluate(
+    run_dir: Path,
+    command: EvalCommand,
+    seconds: float = 20.0,
+    num_envs: int = 64,
+    warmup_s: float = 1.0,
+    seed: int = 12345,
+) -> dict:
     """Run the latest checkpoint; tracking is averaged over worlds still alive, after `warmup_s`."""
     if seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {seconds}")
@@ -36,8 +42,9 @@ def evaluate(run_dir: Path, command: EvalCommand, seconds: float = 20.0, num_env
         cfg.gait = command.gait
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions)
-    env.command.set_fixed(command.vx, command.vy, command.yaw, command.period_scale,
-                          command.amplitude_scale, command.gait)
+    env.command.set_fixed(
+        command.vx, command.vy, command.yaw, command.period_scale, command.amplitude_scale, command.gait
+    )
     env.reset_worlds(np.arange(num_envs))
     env._read_state()
     env._compute_phase()
@@ -83,5 +90,3 @@ def evaluate(run_dir: Path, command: EvalCommand, seconds: float = 20.0, num_env
 def env_last_state(env: VelocityEnv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Body-frame linear and angular velocity, and the command, as of the step just taken."""
     return env.base_lin_vel, env.base_ang_vel, env.cmd
-
-

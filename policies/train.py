@@ -18,6 +18,7 @@ from rsl_rl.runners import OnPolicyRunner
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
+from ..core.recorder import attach
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
 from .ppo_cfg import PPOCfg
 
@@ -57,7 +58,16 @@ class IterationStats:
 class Trainer:
     """Owns the env and the runner; `run()` trains until the budget is spent, then saves."""
 
-    def __init__(self, env_cfg: EnvCfg, ppo: PPOCfg, run_dir: Path, resume: bool = False, quiet: bool = False):
+    def __init__(
+        self,
+        env_cfg: EnvCfg,
+        ppo: PPOCfg,
+        run_dir: Path,
+        resume: bool = False,
+        quiet: bool = False,
+        record: bool = True,
+        num_shown: int = 16,
+    ):
         self.env_cfg, self.ppo, self.run_dir = env_cfg, ppo, Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(env_cfg.seed)
@@ -71,10 +81,25 @@ class Trainer:
             self.resumed_from = latest_checkpoint(self.run_dir)
             self.runner.load(str(self.resumed_from))
             self.runner.current_learning_iteration += 1
-        (self.run_dir / "config.json").write_text(
-            json.dumps({"env": env_cfg.to_dict(), "ppo": ppo.to_dict()}, indent=2, default=str)
-        )
+        rrd = self.run_dir / "session.rrd"
+        if record and rrd.exists():  # a resumed run keeps its earlier recordings
+            n = 1
+            while (self.run_dir / f"session.{n}.rrd").exists():
+                n += 1
+            rrd.rename(self.run_dir / f"session.{n}.rrd")
+        config_text = json.dumps({"env": env_cfg.to_dict(), "ppo": ppo.to_dict()}, indent=2, default=str)
+        (self.run_dir / "config.json").write_text(config_text)
+        self.stream, self.recorder = attach(self.env, num_shown, rrd if record else None,
+                                            f"```json\n{config_text}\n```")
+        if self.recorder is not None:
+            self.listeners.append(self._record_iteration)
         self._hook_logger()
+
+    def _record_iteration(self, s: IterationStats) -> None:
+        self.stream.iteration = s.iteration
+        self.recorder.log_iteration(s.iteration, {"mean_reward": s.mean_reward,
+                                                  "mean_episode_length": s.mean_episode_length,
+                                                  "steps_per_s": s.steps_per_s})
 
     def _hook_logger(self) -> None:
         """Replace rsl_rl's per-iteration printout with a progress line and our listeners."""
@@ -83,8 +108,14 @@ class Trainer:
 
         def log(it, start_it, total_it, collect_time, learn_time, **kw):
             with contextlib.redirect_stdout(io.StringIO()):
-                original(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
-                         learn_time=learn_time, **kw)
+                original(
+                    it=it,
+                    start_it=start_it,
+                    total_it=total_it,
+                    collect_time=collect_time,
+                    learn_time=learn_time,
+                    **kw,
+                )
             self._after_iteration(it, collect_time + learn_time, logger)
 
         logger.log = log
@@ -98,6 +129,9 @@ class Trainer:
             frac = min(elapsed / self.budget_s, 1.0)
         else:
             frac = done_it / self.budget_it
+        dist = self.runner.alg.actor.distribution
+        if dist is not None and hasattr(dist, "std_range"):
+            dist.std_range[1] = self.ppo.max_std(frac)
         rew = statistics.mean(logger.rewbuffer) if logger.rewbuffer else float("nan")
         length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
         stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
@@ -106,8 +140,10 @@ class Trainer:
             f(stats)
         if not self.quiet:
             left = (elapsed / max(frac, 1e-9)) - elapsed
-            line = (f"it {it:5d} | reward {rew:7.2f} | ep len {length:6.1f} | {stats.steps_per_s / 1e3:5.1f}k steps/s"
-                    f" | {int(left // 60)}:{int(left % 60):02d} left | {100 * frac:3.0f}%")
+            line = (
+                f"it {it:5d} | reward {rew:7.2f} | ep len {length:6.1f} | {stats.steps_per_s / 1e3:5.1f}k steps/s"
+                f" | {int(left // 60)}:{int(left % 60):02d} left | {100 * frac:3.0f}%"
+            )
             end = "\r" if sys.stdout.isatty() else "\n"
             if sys.stdout.isatty() or it % 10 == 0 or frac >= 1.0:
                 print(line, end=end, flush=True)
@@ -126,13 +162,19 @@ class Trainer:
         self.stop_requested = False
         self.t0 = time.perf_counter()
         try:
-            self.runner.learn(10**9 if self.budget_s is not None else self.budget_it,
-                              init_at_random_ep_len=self.resumed_from is None)
+            self.runner.learn(
+                10**9 if self.budget_s is not None else self.budget_it,
+                init_at_random_ep_len=self.resumed_from is None,
+            )
         except _BudgetReached:
             pass
         if not self.quiet:
             print()
         return self.save()
+
+    def close(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
 
     def save(self) -> Path:
         path = self.run_dir / f"model_{self.runner.current_learning_iteration}.pt"

@@ -57,7 +57,9 @@ class RobotCfg:
 
     def apply_gains(self, model: mujoco.MjModel) -> mujoco.MjModel:
         if model.nu != self.num_joints:
-            raise ValueError(f"{self.name}: MJCF has {model.nu} actuators, config lists {self.num_joints} joints")
+            raise ValueError(
+                f"{self.name}: MJCF has {model.nu} actuators, config lists {self.num_joints} joints"
+            )
         for i, jname in enumerate(self.joint_names):
             jid = model.actuator_trnid[i, 0]
             actual = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, jid)

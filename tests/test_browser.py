@@ -15,10 +15,33 @@ from leglab.policies.ppo_cfg import PPOCfg
 pytestmark = pytest.mark.slow
 playwright = pytest.importorskip("playwright.sync_api")
 CHROMIUM = "/usr/bin/chromium"
-FLAGS = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-         "--disable-background-networking", "--disable-component-update", "--no-first-run"]
-LABELS = ["Pause", "Step", "Reset", "speed", "world", "vx", "vy", "yaw rate", "period", "amplitude", "gait",
-          "apply to all", "vx actual", "save checkpoint", "checkpoint", "camera follow"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+]
+LABELS = [
+    "Pause",
+    "Step",
+    "Reset",
+    "speed",
+    "world",
+    "vx",
+    "vy",
+    "yaw rate",
+    "period",
+    "amplitude",
+    "gait",
+    "apply to all",
+    "vx actual",
+    "save checkpoint",
+    "checkpoint",
+    "camera follow",
+]
 
 
 def free_port() -> int:
@@ -62,8 +85,10 @@ def number_input(page, label: str):
 def test_page_shows_webgl_canvas_and_every_label(lab_page):
     _, _, page = lab_page
     assert page.locator("canvas").count() >= 1
-    gl = page.evaluate("() => !!document.querySelector('canvas').getContext('webgl2')"
-                       " || !!document.querySelector('canvas').getContext('webgl')")
+    gl = page.evaluate(
+        "() => !!document.querySelector('canvas').getContext('webgl2')"
+        " || !!document.querySelector('canvas').getContext('webgl')"
+    )
     assert gl
     text = page.inner_text("body")
     missing = [lab for lab in LABELS if lab not in text]
@@ -86,11 +111,15 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
         latencies.append(time.perf_counter() - t0)
     p95 = float(np.percentile(latencies, 95))
     with capsys.disabled():
-        print(f"\nvx slider → sim command latency: median {1e3 * np.median(latencies):.0f} ms, p95 {1e3 * p95:.0f} ms")
+        print(
+            f"\nvx slider → sim command latency: median {1e3 * np.median(latencies):.0f} ms, p95 {1e3 * p95:.0f} ms"
+        )
     # timing is reported, not enforced, here (a loaded CI machine); this bound only catches a stalled queue
     assert p95 < 2.0
     other = int(lab.stream.worlds[1])
-    assert abs(float(lab.env.command.cmd[other, 0]) - 0.6) > 1e-6, "apply to all is off: other worlds keep theirs"
+    assert abs(float(lab.env.command.cmd[other, 0]) - 0.6) > 1e-6, (
+        "apply to all is off: other worlds keep theirs"
+    )
 
 
 def test_out_of_range_value_from_a_page_is_clamped_on_the_server(lab_page):
@@ -116,6 +145,30 @@ def test_screenshot_is_not_blank_and_robots_move(lab_page, tmp_path):
     n0 = viewer.frames_shown
     time.sleep(1.0)
     assert viewer.frames_shown > n0 + 5, "the frame stream stalled"
+
+
+def test_second_tab_picks_its_own_world_and_leaving_breaks_nothing(lab_page):
+    lab, viewer, page = lab_page
+    ctx = page.context.browser.new_context(viewport={"width": 1100, "height": 700})
+    other = ctx.new_page()
+    other.goto(viewer.url)
+    other.get_by_text("vx actual").wait_for(timeout=60_000)
+    box = number_input(other, "world")
+    box.fill("2")
+    box.press("Enter")
+    deadline = time.time() + 10
+    while sorted(st.world for st in viewer.clients.values()) != [0, 2]:
+        assert time.time() < deadline, "each page keeps its own selected world"
+        time.sleep(0.05)
+    ctx.close()  # leaves mid-stream
+    deadline = time.time() + 10
+    while len(viewer.clients) != 1:
+        assert time.time() < deadline
+        time.sleep(0.05)
+    n0, it0 = viewer.frames_shown, lab.stream.step
+    time.sleep(1.5)
+    assert viewer.frames_shown > n0 and lab.stream.step > it0, "stream and training go on"
+    assert viewer.thread.is_alive()
 
 
 def test_page_frame_rate(lab_page, capsys):

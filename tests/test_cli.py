@@ -74,8 +74,11 @@ def test_bad_train_arguments_name_the_valid_values(args, message, capsys):
 
 def test_sigkill_loses_at_most_one_interval_and_resume_continues(tmp_path):
     d = tmp_path / "killed"
-    p = subprocess.Popen([*LEGLAB, "train", "--num-envs", "16", "--iterations", "200", "--run-dir", str(d)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        [*LEGLAB, "train", "--num-envs", "16", "--iterations", "200", "--run-dir", str(d)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.time() + 240
         while not (d / "model_25.pt").exists():

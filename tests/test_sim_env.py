@@ -111,12 +111,22 @@ def test_observation_groups_and_time_outs():
 def state(**kw):
     n = 2
     base = dict(
-        cmd=np.zeros((n, 3), np.float32), base_lin_vel=np.zeros((n, 3), np.float32),
-        base_ang_vel=np.zeros((n, 3), np.float32), projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
-        feedback=np.zeros((n, 12)), last_feedback=np.zeros((n, 12)), torques=np.zeros((n, 12)),
-        dq=np.zeros((n, 12)), last_dq=np.zeros((n, 12)), dt=0.02, undesired_contacts=np.zeros((n, 4), bool),
-        last_air_time=np.zeros((n, 4)), first_contact=np.zeros((n, 4), bool),
-        contacts=np.ones((n, 4), bool), desired_contacts=np.ones((n, 4), bool), cfg=EnvCfg(),
+        cmd=np.zeros((n, 3), np.float32),
+        base_lin_vel=np.zeros((n, 3), np.float32),
+        base_ang_vel=np.zeros((n, 3), np.float32),
+        projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
+        feedback=np.zeros((n, 12)),
+        last_feedback=np.zeros((n, 12)),
+        torques=np.zeros((n, 12)),
+        dq=np.zeros((n, 12)),
+        last_dq=np.zeros((n, 12)),
+        dt=0.02,
+        undesired_contacts=np.zeros((n, 4), bool),
+        last_air_time=np.zeros((n, 4)),
+        first_contact=np.zeros((n, 4), bool),
+        contacts=np.ones((n, 4), bool),
+        desired_contacts=np.ones((n, 4), bool),
+        cfg=EnvCfg(),
     )
     base.update(kw)
     return SimpleNamespace(**base)
@@ -133,12 +143,23 @@ def test_tracking_rewards_peak_at_the_command():
 def test_penalties_are_zero_at_rest_and_grow_with_the_fault():
     calm = state()
     faulty = state(
-        base_lin_vel=np.array([[0, 0, 1.0]] * 2), base_ang_vel=np.array([[1.0, 1.0, 0]] * 2),
-        projected_gravity=np.tile([0.5, 0, -0.86], (2, 1)), feedback=np.ones((2, 12)),
-        torques=np.ones((2, 12)), dq=np.ones((2, 12)), undesired_contacts=np.ones((2, 4), bool),
+        base_lin_vel=np.array([[0, 0, 1.0]] * 2),
+        base_ang_vel=np.array([[1.0, 1.0, 0]] * 2),
+        projected_gravity=np.tile([0.5, 0, -0.86], (2, 1)),
+        feedback=np.ones((2, 12)),
+        torques=np.ones((2, 12)),
+        dq=np.ones((2, 12)),
+        undesired_contacts=np.ones((2, 4), bool),
     )
-    for name in ("lin_vel_z_l2", "ang_vel_xy_l2", "flat_orientation_l2", "action_rate_l2", "torques_l2",
-                 "dof_acc_l2", "collision"):
+    for name in (
+        "lin_vel_z_l2",
+        "ang_vel_xy_l2",
+        "flat_orientation_l2",
+        "action_rate_l2",
+        "torques_l2",
+        "dof_acc_l2",
+        "collision",
+    ):
         fn = rewards.get_term(name)
         assert np.allclose(fn(calm), 0.0), name
         assert np.all(fn(faulty) > 0.0), name
@@ -150,12 +171,17 @@ def test_feet_air_time_rewards_long_steps_only_when_moving():
     moving = state(cmd=np.array([[0.5, 0, 0]] * 2, np.float32), **long_step)
     standing = state(**long_step)
     assert np.all(rewards.feet_air_time(moving) > 0) and np.allclose(rewards.feet_air_time(standing), 0)
-    short = state(cmd=np.array([[0.5, 0, 0]] * 2, np.float32), last_air_time=np.full((2, 4), 0.2),
-                  first_contact=np.ones((2, 4), bool))
+    short = state(
+        cmd=np.array([[0.5, 0, 0]] * 2, np.float32),
+        last_air_time=np.full((2, 4), 0.2),
+        first_contact=np.ones((2, 4), bool),
+    )
     assert np.all(rewards.feet_air_time(short) < 0)
 
 
 def test_gait_contact_counts_matching_feet():
-    s = state(contacts=np.array([[1, 1, 0, 0], [1, 0, 1, 0]], bool),
-              desired_contacts=np.array([[1, 1, 0, 0], [0, 1, 0, 1]], bool))
+    s = state(
+        contacts=np.array([[1, 1, 0, 0], [1, 0, 1, 0]], bool),
+        desired_contacts=np.array([[1, 1, 0, 0], [0, 1, 0, 1]], bool),
+    )
     assert np.allclose(rewards.gait_contact(s), [1.0, 0.0])

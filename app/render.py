@@ -1,0 +1,89 @@
+"""Headless rendering: a policy or a recording to MP4 or PNG with MuJoCo's offscreen renderer (EGL)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _camera() -> mujoco.MjvCamera:
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = 1
+    cam.distance, cam.elevation, cam.azimuth = 1.6, -18.0, 135.0
+    return cam
+
+
+def _write(out: Path, frames: list[np.ndarray], fps: float) -> Path:
+    import imageio.v3 as iio
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
+        iio.imwrite(out, frames[-1])
+    elif out.suffix.lower() in (".mp4", ".gif", ".webm"):
+        iio.imwrite(out, np.stack(frames), fps=fps, **({"codec": "libx264"} if out.suffix.lower() == ".mp4" else {}))
+    else:
+        raise ValueError(f"--out must end in .mp4, .gif, .webm or .png, got {out.name}")
+    return out
+
+
+def _frames_from_qpos(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int) -> list[np.ndarray]:
+    data = mujoco.MjData(model)
+    cam = _camera()
+    out = []
+    with mujoco.Renderer(model, height=height, width=width) as r:
+        for q in qpos:
+            data.qpos[:] = q
+            mujoco.mj_forward(model, data)
+            r.update_scene(data, camera=cam)
+            out.append(r.render().copy())
+    return out
+
+
+def render_policy(run_dir: Path, out: Path, seconds: float, width: int, height: int, vx: float = 0.5,
+                  vy: float = 0.0, yaw: float = 0.0, period_scale: float = 1.0, amplitude_scale: float = 1.0) -> Path:
+    from ..core.env import VelocityEnv
+    from ..policies.checkpoints import latest_checkpoint
+    from ..policies.policy import load_policy, run_env_cfg
+
+    if seconds <= 0:
+        raise ValueError(f"--seconds must be positive, got {seconds}")
+    latest_checkpoint(run_dir)
+    cfg = run_env_cfg(run_dir)
+    cfg.num_envs, cfg.episode_s = 1, seconds + 1
+    env = VelocityEnv(cfg)
+    policy = load_policy(run_dir, env.get_observations(), env.num_actions)
+    env.command.set_fixed(vx, vy, yaw, period_scale, amplitude_scale)
+    obs = env.get_observations()
+    qpos = []
+    still = out.suffix.lower() in (".png", ".jpg", ".jpeg")
+    for _ in range(int(round(seconds / env.dt))):
+        obs, _, _, _ = env.step(policy(obs))
+        qpos.append(env.sim.qpos[0].copy())
+    if still:
+        qpos = qpos[-1:]
+    frames = _frames_from_qpos(env.sim.model, np.array(qpos), width, height)
+    return _write(out, frames, 1.0 / env.dt)
+
+
+def render_recording(rrd: Path, out: Path, width: int, height: int, world: int = 0,
+                     seconds: float | None = None) -> Path:
+    from ..robots import get_robot
+    from .replay import read_recording
+
+    robot, frames = read_recording(rrd)
+    if seconds is not None:
+        frames = [f for f in frames if f.t - frames[0].t <= seconds]
+    model = get_robot(robot).load_model()
+    k = min(world, frames[0].qpos.shape[0] - 1)
+    qpos = np.array([f.qpos[k] for f in frames])
+    dt = np.median(np.diff([f.t for f in frames])) if len(frames) > 1 else 0.02
+    if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
+        qpos = qpos[-1:]
+    return _write(out, _frames_from_qpos(model, qpos, width, height), 1.0 / max(dt, 1e-3))

@@ -1,0 +1,143 @@
+"""Recording to .rrd (read back with rerun's own reader), replay frames, headless render, HTML export."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from leglab.app.cli import main
+from leglab.app.replay import RecordingError, read_recording
+
+LEGLAB = [sys.executable, "-m", "leglab"]
+RERUN = Path(sys.executable).parent / "rerun"
+
+
+@pytest.fixture(scope="module")
+def recorded_run(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("rec") / "run"
+    assert main(["train", "--num-envs", "16", "--iterations", "3", "--run-dir", str(d)]) == 0
+    return d
+
+
+def rows_by_entity(path: Path) -> dict[str, int]:
+    rows: dict[str, int] = {}
+    for ch in RrdReader(path).stream():
+        if not ch.is_static:
+            rows[ch.entity_path] = rows.get(ch.entity_path, 0) + ch.num_rows
+    return rows
+
+
+def test_session_rrd_holds_transforms_per_step_and_scalars(recorded_run):
+    rrd = recorded_run / "session.rrd"
+    rows = rows_by_entity(rrd)
+    steps = 3 * 24  # iterations × steps per env
+    for body in ("trunk", "FL_calf", "RR_thigh"):
+        assert rows[f"/world/w0/{body}"] == steps, body
+    assert rows["/world/w15/trunk"] == steps
+    assert "/world/w16/trunk" not in rows, "16 worlds are shown by default"
+    for ent in ("/rewards/track_lin_vel_xy_exp", "/command/w0", "/velocity/w0", "/torques/w3", "/latents/w0",
+                "/latent_neurons/unit_5", "/state/qpos/w0", "/train/steps_per_s"):
+        assert rows.get(ent, 0) > 0, ent
+    static = {ch.entity_path for ch in RrdReader(rrd).stream() if ch.is_static}
+    assert {"/config", "/leglab/robot", "/world/w0/trunk"} <= static
+
+
+def test_rerun_verifies_the_file(recorded_run):
+    r = subprocess.run([str(RERUN), "rrd", "verify", str(recorded_run / "session.rrd")], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_quaternions_are_xyzw(recorded_run):
+    _, frames = read_recording(recorded_run / "session.rrd")
+    q_wxyz = frames[-1].qpos[0, 3:7]
+    for ch in RrdReader(recorded_run / "session.rrd").stream():
+        if ch.entity_path == "/world/w0/trunk" and not ch.is_static:
+            last = ch
+    quat = np.asarray(last.to_record_batch().column("Transform3D:quaternion")[-1].values)
+    assert np.allclose(quat, np.r_[q_wxyz[1:], q_wxyz[0]], atol=1e-6)
+
+
+def test_replay_rebuilds_frames(recorded_run):
+    robot, frames = read_recording(recorded_run / "session.rrd")
+    assert robot == "quadruped" and len(frames) == 72
+    assert frames[0].qpos.shape == (16, 19) and frames[0].latents is not None
+    assert frames[-1].t > frames[0].t
+    assert not np.allclose(frames[0].qpos, frames[-1].qpos), "the robots moved"
+
+
+@pytest.mark.parametrize("content", [b"", b"hello, not a recording", b"\x00" * 1000])
+def test_non_rerun_file_is_a_clear_error(tmp_path, content):
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(content)
+    with pytest.raises(RecordingError, match="bad.rrd"):
+        read_recording(bad)
+
+
+def test_truncated_recording_still_replays(recorded_run, tmp_path):
+    data = (recorded_run / "session.rrd").read_bytes()
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(data[: int(len(data) * 0.9)])
+    try:
+        _, frames = read_recording(cut)
+        assert len(frames) > 0
+    except RecordingError as e:
+        assert "cut.rrd" in str(e)
+
+
+def test_sigkill_leaves_a_recording_that_replays(tmp_path):
+    d = tmp_path / "killed"
+    p = subprocess.Popen([*LEGLAB, "train", "--num-envs", "16", "--iterations", "500", "--run-dir", str(d)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while not (d / "model_25.pt").exists():
+            assert time.time() < deadline and p.poll() is None
+            time.sleep(0.2)
+    finally:
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+    robot, frames = read_recording(d / "session.rrd")
+    assert robot == "quadruped"
+    assert len(frames) >= 25 * 24 - 200, "frames up to (about) the kill are there"
+
+
+def test_render_writes_mp4_with_frames_that_change(recorded_run, tmp_path):
+    out = tmp_path / "video.mp4"
+    assert main(["render", "--run-dir", str(recorded_run), "--out", str(out), "--seconds", "1",
+                 "--width", "160", "--height", "120"]) == 0
+    frames = iio.imread(out)
+    assert frames.shape[0] == 50 and frames.shape[1:3] == (120, 160)
+    assert frames[0].std() > 5.0, "not blank"
+    assert np.abs(frames[-1].astype(float) - frames[0].astype(float)).mean() > 0.5, "frames change over time"
+
+
+def test_render_still_and_recording(recorded_run, tmp_path):
+    png = tmp_path / "frame.png"
+    assert main(["render", "--run-dir", str(recorded_run), "--out", str(png), "--seconds", "0.2",
+                 "--width", "96", "--height", "64"]) == 0
+    assert iio.imread(png).shape[:2] == (64, 96)
+    mp4 = tmp_path / "rec.mp4"
+    assert main(["render", "--rrd", str(recorded_run / "session.rrd"), "--out", str(mp4), "--width", "96",
+                 "--height", "64"]) == 0
+    assert iio.imread(mp4).shape[0] == 72
+
+
+def test_render_without_checkpoint_is_a_clear_error(tmp_path, capsys):
+    assert main(["render", "--run-dir", str(tmp_path), "--out", str(tmp_path / "v.mp4")]) == 2
+    assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_export_html_is_one_self_contained_page(recorded_run, tmp_path):
+    out = tmp_path / "page.html"
+    assert main(["export-html", str(recorded_run / "session.rrd"), "--out", str(out)]) == 0
+    html = out.read_text()
+    assert "playbackPath" in html and "http://" not in html.split("<head>")[1][:2000]
+    assert len(html) > 100_000
