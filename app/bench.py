@@ -84,6 +84,7 @@ def run_bench(
     seconds: float = 5.0,
     iterations: int = 6,
     viewer: bool = False,
+    record: bool = False,
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"--num-envs must be positive, got {num_envs}")

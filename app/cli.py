@@ -131,6 +131,15 @@ class Bench:
         )
         print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
         print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
+        if self.record:
+            r = res["record_train_sps"]
+            print(f"PPO + record  : {r:10.0f} env steps/s  ({res['record_ratio']:.2f} × PPO alone)")
+        if self.viewer:
+            v = res["viewer_train_sps"]
+            print(
+                f"PPO + viewer  : {v:10.0f} env steps/s  ({res['viewer_ratio']:.2f} × PPO alone; "
+                f"{res['viewer_fps']:.0f} frames/s streamed to a headless client)"
+            )
         if self.json:
             print(json.dumps(res))
 
@@ -169,7 +178,9 @@ class Serve:
             robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action)
         )
         cfg.validate()
-        serve(cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record)
+        serve(
+            cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record
+        )
 
 
 @dataclass
@@ -185,8 +196,14 @@ class Play:
     """do not write session.rrd"""
 
     def __call__(self) -> None:
-        Serve(run_dir=self.run_dir, host=self.host, port=self.port, shown=self.shown, runs=self.runs,
-              no_record=self.no_record)()
+        Serve(
+            run_dir=self.run_dir,
+            host=self.host,
+            port=self.port,
+            shown=self.shown,
+            runs=self.runs,
+            no_record=self.no_record,
+        )()
 
 
 @dataclass
@@ -207,7 +224,9 @@ class Replay:
         robot, frames = read_recording(self.file)
         viewer = Viewer(host=self.host, port=self.port, replay=(robot, frames))
         viewer.start()
-        print(f"leglab replay: {viewer.url}  ({len(frames)} frames, {viewer.replay.duration:.1f} s of {self.file})")
+        print(
+            f"leglab replay: {viewer.url}  ({len(frames)} frames, {viewer.replay.duration:.1f} s of {self.file})"
+        )
         try:
             while True:
                 time.sleep(0.5)
@@ -246,8 +265,18 @@ class Render:
         if self.rrd is not None:
             out = render_recording(self.rrd, self.out, self.width, self.height, self.world, self.seconds)
         else:
-            out = render_policy(self.run_dir, self.out, self.seconds, self.width, self.height, self.vx, self.vy,
-                                self.yaw, self.period_scale, self.amplitude_scale)
+            out = render_policy(
+                self.run_dir,
+                self.out,
+                self.seconds,
+                self.width,
+                self.height,
+                self.vx,
+                self.vy,
+                self.yaw,
+                self.period_scale,
+                self.amplitude_scale,
+            )
         print(f"wrote {out}")
 
 

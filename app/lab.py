@@ -20,7 +20,7 @@ from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from ..core.recorder import attach
 from ..policies.checkpoints import CheckpointError, list_checkpoints
-from ..policies.policy import Policy, load_policy, run_env_cfg
+from ..policies.policy import LatentTap, Policy, load_policy, run_env_cfg
 from ..policies.ppo_cfg import PPOCfg
 from ..policies.train import IterationStats, Trainer
 from .tsne import TsneWorker, vx_label
@@ -71,11 +71,12 @@ class Lab:
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait}_{cfg.action.kind}"
-            self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record,
-                                   num_shown=num_shown)
+            self.trainer = Trainer(
+                cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record, num_shown=num_shown
+            )
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
-            self._hook_latents(self.trainer.runner.alg.actor)
+            self.latents = self.trainer.latents
             # the PPO update runs no env steps for a few hundred ms; it calls the actor once per
             # mini-batch, and the sim thread applies queued changes there too
             self.trainer.runner.alg.actor.register_forward_pre_hook(lambda module, args: self._drain())
@@ -85,29 +86,19 @@ class Lab:
             cfg.num_envs = max(num_shown, 1)
             self.env = VelocityEnv(cfg)
             self.policy = load_policy(self.run_dir, self.env.get_observations(), self.env.num_actions)
-            self._hook_latents(self.policy.actor)
+            self.latents = LatentTap(self.env.num_envs)
+            self.latents.attach(self.policy.actor)
         if self.trainer is not None:
             self.stream, self.recorder = self.trainer.stream, self.trainer.recorder
         else:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             rrd = self.runs_root / f"play_{self.run_dir.name}_{stamp}" / "session.rrd" if record else None
             self.stream, self.recorder = attach(self.env, num_shown, rrd, f"playing `{self.run_dir}`")
-        self.stream.latent_source = lambda: self._latents
+        self.stream.latent_source = lambda: self.latents.latest
         self.env.step_listeners.append(self._between_steps)
         self.tsne = TsneWorker(lambda emb: None)
         self._last_tsne_sample = 0.0
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-sim")
-
-    # -- latents -----------------------------------------------------------------------------------
-    _latents: np.ndarray | None = None
-
-    def _hook_latents(self, actor) -> None:
-        acts = [m for m in actor.mlp if not isinstance(m, torch.nn.Linear)]
-        self._latent_handle = acts[-1].register_forward_hook(self._store_latent)
-
-    def _store_latent(self, module, inputs, output) -> None:
-        if output.dim() == 2 and output.shape[0] == self.env.num_envs:
-            self._latents = output.detach().numpy()
 
     # -- the sim thread ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -156,11 +147,12 @@ class Lab:
             time.sleep(0.01)
             self._drain()
         now = time.perf_counter()
-        if self._latents is not None and now - self._last_tsne_sample > 0.5:
+        latents = self.latents.latest
+        if latents is not None and now - self._last_tsne_sample > 0.5:
             self._last_tsne_sample = now
             ids = np.random.default_rng().choice(env.num_envs, size=min(32, env.num_envs), replace=False)
             labels = [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
-            self.tsne.add(self._latents[ids], labels)
+            self.tsne.add(latents[ids], labels)
 
     def _drain(self) -> None:
         while True:
@@ -203,8 +195,7 @@ class Lab:
         run_dir, ckpt = (path, None) if path.is_dir() else (path.parent, path)
         policy = load_policy(run_dir, self.env.get_observations(), self.env.num_actions, ckpt)
         self.policy = policy
-        self._latent_handle.remove()
-        self._hook_latents(policy.actor)
+        self.latents.attach(policy.actor)
         if self.trainer is not None and self.mode == "train":
             self.trainer.stop_requested = True
         self.policy.obs_changed = True
@@ -239,4 +230,5 @@ class Lab:
         self.paused.clear()
         if self.trainer is not None:
             self.trainer.stop_requested = True
-        self.thread.join(timeout=10)
+        if self.thread.is_alive():
+            self.thread.join(timeout=10)

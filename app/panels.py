@@ -11,7 +11,7 @@ import viser
 import viser.uplot as uplot
 
 from ..core.frames import Frame
-from .lab import Change, Lab
+from .lab import Change
 from .tsne import Embedding, TsneWorker
 
 if TYPE_CHECKING:

@@ -20,14 +20,18 @@ def _camera() -> mujoco.MjvCamera:
 
 
 def _write(out: Path, frames: list[np.ndarray], fps: float) -> Path:
+    import imageio.v2 as iio2
     import imageio.v3 as iio
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() in (".png", ".jpg", ".jpeg"):
         iio.imwrite(out, frames[-1])
-    elif out.suffix.lower() in (".mp4", ".gif", ".webm"):
-        iio.imwrite(out, np.stack(frames), fps=fps, **({"codec": "libx264"} if out.suffix.lower() == ".mp4" else {}))
+    elif out.suffix.lower() in (".mp4", ".webm"):
+        # macro_block_size=1 keeps the requested size (ffmpeg would pad to multiples of 16)
+        iio2.mimwrite(out, frames, fps=fps, macro_block_size=1)
+    elif out.suffix.lower() == ".gif":
+        iio.imwrite(out, np.stack(frames), duration=1000.0 / fps, loop=0)
     else:
         raise ValueError(f"--out must end in .mp4, .gif, .webm or .png, got {out.name}")
     return out
@@ -46,8 +50,18 @@ def _frames_from_qpos(model: mujoco.MjModel, qpos: np.ndarray, width: int, heigh
     return out
 
 
-def render_policy(run_dir: Path, out: Path, seconds: float, width: int, height: int, vx: float = 0.5,
-                  vy: float = 0.0, yaw: float = 0.0, period_scale: float = 1.0, amplitude_scale: float = 1.0) -> Path:
+def render_policy(
+    run_dir: Path,
+    out: Path,
+    seconds: float,
+    width: int,
+    height: int,
+    vx: float = 0.5,
+    vy: float = 0.0,
+    yaw: float = 0.0,
+    period_scale: float = 1.0,
+    amplitude_scale: float = 1.0,
+) -> Path:
     from ..core.env import VelocityEnv
     from ..policies.checkpoints import latest_checkpoint
     from ..policies.policy import load_policy, run_env_cfg
@@ -72,8 +86,9 @@ def render_policy(run_dir: Path, out: Path, seconds: float, width: int, height: 
     return _write(out, frames, 1.0 / env.dt)
 
 
-def render_recording(rrd: Path, out: Path, width: int, height: int, world: int = 0,
-                     seconds: float | None = None) -> Path:
+def render_recording(
+    rrd: Path, out: Path, width: int, height: int, world: int = 0, seconds: float | None = None
+) -> Path:
     from ..robots import get_robot
     from .replay import read_recording
 

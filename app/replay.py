@@ -38,7 +38,8 @@ def read_recording(path: Path) -> tuple[str, list[Frame]]:
     for ch in chunks:
         ep = ch.entity_path
         if ep == "/leglab/robot":
-            robot = str(_column(ch, "TextDocument:text")[0])
+            text = _column(ch, "TextDocument:text")[0].as_py()
+            robot = str(text[0] if isinstance(text, list) else text)
             continue
         m = re.fullmatch(r"/(state/qpos|command|velocity|torques|latents)/w(\d+)|/rewards/(.+)", ep)
         if not m or ch.is_static:
@@ -63,19 +64,21 @@ def read_recording(path: Path) -> tuple[str, list[Frame]]:
     frames = []
     has_lat = all(f"latents/{w}" in series for w in worlds)
     for i, ti in enumerate(times):
-        frames.append(Frame(
-            t=ti * 1e-9,
-            step=i,
-            worlds=np.array(worlds),
-            qpos=stack("state/qpos", ti, 0),
-            command=stack("command", ti, 5).astype(np.float32),
-            gait=[GAIT_NAMES[2]] * len(worlds),
-            velocity=stack("velocity", ti, 3).astype(np.float32),
-            torques=stack("torques", ti, 12).astype(np.float32),
-            contacts=np.zeros((len(worlds), 4), bool),
-            rewards={r: float(series[f"rewards/{r}"].get(ti, np.array([np.nan]))[0]) for r in rewards},
-            latents=stack("latents", ti, 0).astype(np.float32) if has_lat else None,
-        ))
+        frames.append(
+            Frame(
+                t=ti * 1e-9,
+                step=i,
+                worlds=np.array(worlds),
+                qpos=stack("state/qpos", ti, 0),
+                command=stack("command", ti, 5).astype(np.float32),
+                gait=[GAIT_NAMES[2]] * len(worlds),
+                velocity=stack("velocity", ti, 3).astype(np.float32),
+                torques=stack("torques", ti, 12).astype(np.float32),
+                contacts=np.zeros((len(worlds), 4), bool),
+                rewards={r: float(series[f"rewards/{r}"].get(ti, np.array([np.nan]))[0]) for r in rewards},
+                latents=stack("latents", ti, 0).astype(np.float32) if has_lat else None,
+            )
+        )
     if not frames:
         raise RecordingError(f"{path} holds no frames")
     return robot, frames

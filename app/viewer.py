@@ -9,6 +9,7 @@ from __future__ import annotations
 import socket
 import threading
 import time
+import warnings
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -19,6 +20,9 @@ from mjviser import ViserMujocoScene
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
+
+# a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
 
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
@@ -51,8 +55,14 @@ class ClientState:
 
 
 class Viewer:
-    def __init__(self, lab: Lab | None = None, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0,
-                 replay: tuple[str, list[Frame]] | None = None):
+    def __init__(
+        self,
+        lab: Lab | None = None,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        rate: float = 30.0,
+        replay: tuple[str, list[Frame]] | None = None,
+    ):
         """Show a live `lab`, or a recording: `replay` = (robot id, frames) from `read_recording`."""
         check_port(host, port)
         self.lab = lab
@@ -77,11 +87,15 @@ class Viewer:
             self.replay = Replay(replay[1], self.mailbox)
         self.num_shown = k
         self.scene = ViserMujocoScene(self.server, model, k)
+        # shadows and the environment map cost a software-WebGL page (measured 0.8 → 26 fps, 16 robots)
+        self.server.scene.configure_default_lights(True, cast_shadow=False)
+        self.server.scene.configure_environment_map(None)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
         self.kin = Kinematics(model, robot.foot_sites)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
-        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
-        self.poses: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
+        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * 10))
+        self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * 10))
+        """frames at the trail rate, for the commanded-vs-actual path"""
         self.clients: dict[int, ClientState] = {}
         self.clients_lock = threading.Lock()
         self.frames_shown = 0
@@ -187,7 +201,9 @@ class Viewer:
             h["Pause"] = gui.add_checkbox("Pause", rp.paused.is_set())
             h["time"] = gui.add_slider("time", 0.0, max(rp.duration, 0.02), 0.02, 0.0)
             h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, rp.speed)
-            h["world"] = gui.add_slider("world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1)
+            h["world"] = gui.add_slider(
+                "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
+            )
             h["camera follow"] = gui.add_checkbox("camera follow", True)
 
         @h["Pause"].on_update
@@ -291,11 +307,12 @@ class Viewer:
     def show(self, frame: Frame, plots: bool = True) -> None:
         xpos, xmat, feet = self.kin(frame.qpos)
         self.history.append(frame)
-        self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet
-        self.poses.append(frame.qpos[:, :7].copy())
+        if plots:  # trails and paths at the plots' rate (10 Hz): resending them every frame stalls the page
+            self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet
+            self.poses.append(frame)
         with self.server.atomic():
             self.scene.update_from_arrays(xpos, xmat)
-            if len(self.trails) >= 2:
+            if plots and len(self.trails) >= 2:
                 tr = np.stack(self.trails, axis=0)  # (T, K, 5, 3)
                 seg = np.stack([tr[:-1], tr[1:]], axis=-2).reshape(-1, 2, 3)
                 self.trail_handle.points = seg.astype(np.float32)
@@ -339,9 +356,9 @@ class Viewer:
         if len(self.poses) < 2:
             return
         k = st.world
-        frames = list(self.history)[-len(self.poses) :]
-        p = self.poses[0][k, :3].astype(np.float64).copy()
-        w, x, y, z = self.poses[0][k, 3:7]
+        frames = list(self.poses)
+        p = frames[0].qpos[k, :3].astype(np.float64).copy()
+        w, x, y, z = frames[0].qpos[k, 3:7]
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         pts = [p.copy()]
         for a, b in zip(frames[:-1], frames[1:], strict=False):
@@ -353,7 +370,7 @@ class Viewer:
             pts.append(p.copy())
         pts = np.array(pts)
         seg = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
-        actual = np.array([q[k, :3] for q in self.poses])
+        actual = np.array([f.qpos[k, :3] for f in frames])
         seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
         if st.path_handle is None:
             st.path_handle = (

@@ -37,6 +37,10 @@ class ActionCfg:
     """nominal gait period T [s] (2 Hz)"""
     amplitude: float = 0.25
     """nominal feedforward thigh flexion at peak swing [rad]"""
+    swing_lead: float = 0.0
+    """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
+    (feet leave the ground about 0.1 cycle late; a lead of 0.06 moved lift-off earlier but made landings
+    late, and lowered the 4-foot contact match in one 3-minute run, 0.70 vs 0.76, so it is off)"""
 
 
 @dataclass

@@ -96,7 +96,9 @@ class VelocityEnv(VecEnv):
         self.duty = self.gait_duty[g]
         self.desired_contacts = gaits.desired_contact(self.phase, self.duty)
         amp = self.cfg.action.amplitude * self.command.amplitude_scale
-        self.a_ff = gaits.feedforward(self.phase, self.duty, amp, self.robot.swing_dirs)
+        self.a_ff = gaits.feedforward(
+            self.phase, self.duty, amp, self.robot.swing_dirs, self.cfg.action.swing_lead
+        )
 
     def joint_targets(self, u: np.ndarray) -> np.ndarray:
         """Map the policy output u (N, 12) to PD targets; sets `feedback`, the learned part [rad]."""

@@ -66,12 +66,16 @@ def swing_profile(s: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sin(np.pi * np.clip(s, 0.0, 1.0)))
 
 
-def swing_lift(phase: np.ndarray, duty: np.ndarray) -> np.ndarray:
-    """Lift (N, 4) for each leg; 0 throughout stance. duty (N,) or (N, 1)."""
+def swing_lift(phase: np.ndarray, duty: np.ndarray, lead: float = 0.0) -> np.ndarray:
+    """Lift (N, 4) for each leg; duty (N,) or (N, 1).
+
+    The lift starts `lead` cycles before the schedule's swing (φ = duty − lead) and ends with it (φ = 1):
+    a PD-driven foot leaves the ground that much late. Gaits without a swing (duty 1) never lift.
+    """
     duty = np.asarray(duty, dtype=np.float32).reshape(-1, 1)
-    swing_len = np.maximum(1.0 - duty, 1e-6)
-    s = (phase - duty) / swing_len
-    return np.where(phase >= duty, swing_profile(s), 0.0).astype(np.float32)
+    start = np.where(duty < 1.0, duty - lead, 1.0)
+    s = (phase - start) / np.maximum(1.0 - start, 1e-6)
+    return np.where(phase >= start, swing_profile(s), 0.0).astype(np.float32)
 
 
 def desired_contact(phase: np.ndarray, duty: np.ndarray) -> np.ndarray:
@@ -80,14 +84,18 @@ def desired_contact(phase: np.ndarray, duty: np.ndarray) -> np.ndarray:
 
 
 def feedforward(
-    phase: np.ndarray, duty: np.ndarray, amplitude: np.ndarray, swing_dirs: tuple[float, float]
+    phase: np.ndarray,
+    duty: np.ndarray,
+    amplitude: np.ndarray,
+    swing_dirs: tuple[float, float],
+    lead: float = 0.0,
 ) -> np.ndarray:
     """Joint-space feedforward a_ff (N, 12) added to q0: hip 0, thigh and calf flex to lift the foot.
 
     amplitude (N,) is the thigh flexion at peak lift [rad]; the calf flexes by swing_dirs[1]/swing_dirs[0] times it,
     which keeps the foot under the hip while it rises.
     """
-    lift = swing_lift(phase, duty) * np.asarray(amplitude, dtype=np.float32).reshape(-1, 1)
+    lift = swing_lift(phase, duty, lead) * np.asarray(amplitude, dtype=np.float32).reshape(-1, 1)
     out = np.zeros((phase.shape[0], 4, 3), dtype=np.float32)
     out[:, :, 1] = swing_dirs[0] * lift
     out[:, :, 2] = swing_dirs[1] * lift

@@ -47,7 +47,9 @@ def blueprint() -> rrb.Blueprint:
             rrb.Spatial3DView(name="worlds", origin="/world"),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="reward terms", origin="/rewards"),
-                rrb.TimeSeriesView(name="commanded vs actual (world 0)", contents=["/command/w0", "/velocity/w0"]),
+                rrb.TimeSeriesView(
+                    name="commanded vs actual (world 0)", contents=["/command/w0", "/velocity/w0"]
+                ),
                 rrb.TimeSeriesView(name="torques (world 0)", origin="/torques/w0"),
                 rrb.TimeSeriesView(name="latent neurons (world 0)", origin="/latent_neurons"),
                 rrb.TimeSeriesView(name="training", origin="/train"),
@@ -61,12 +63,21 @@ def blueprint() -> rrb.Blueprint:
 class Recorder:
     """A frame sink writing one `.rrd`; call `close()` at the end (a kill still leaves what was flushed)."""
 
-    def __init__(self, path: Path, model: mujoco.MjModel, num_shown: int, config_text: str = "",
-                 flush_every: int = 100, robot: str = "quadruped"):
+    def __init__(
+        self,
+        path: Path,
+        model: mujoco.MjModel,
+        num_shown: int,
+        config_text: str = "",
+        flush_every: int = 100,
+        robot: str = "quadruped",
+    ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.model = model
-        self.names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)]
+        self.names = [
+            mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)
+        ]
         self.rec = rr.RecordingStream(APP_ID)
         self.rec.save(str(self.path), default_blueprint=blueprint())
         self.data = mujoco.MjData(model)
@@ -75,21 +86,32 @@ class Recorder:
         self.lock = threading.Lock()
         self.enabled = True
         self.frames = 0
-        self.rec.log("/config", rr.TextDocument(config_text or "(no config)", media_type=rr.MediaType.MARKDOWN),
-                     static=True)
+        self.rec.log(
+            "/config",
+            rr.TextDocument(config_text or "(no config)", media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
         # what a replay needs to rebuild the scene
         self.rec.log("/leglab/robot", rr.TextDocument(robot), static=True)
-        self.rec.log("/world/ground", rr.Boxes3D(centers=[[0, 0, -0.005]], half_sizes=[[10, 10, 0.005]],
-                                                  colors=[[80, 90, 105]]), static=True)
+        self.rec.log(
+            "/world/ground",
+            rr.Boxes3D(centers=[[0, 0, -0.005]], half_sizes=[[10, 10, 0.005]], colors=[[80, 90, 105]]),
+            static=True,
+        )
         meshes = body_meshes(model)
         for k in range(num_shown):
             for b, mesh in meshes.items():
                 colors = getattr(mesh.visual, "vertex_colors", None)
-                self.rec.log(f"/world/w{k}/{self.names[b]}",
-                             rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.faces,
-                                       vertex_normals=mesh.vertex_normals,
-                                       vertex_colors=None if colors is None else colors[:, :3]),
-                             static=True)
+                self.rec.log(
+                    f"/world/w{k}/{self.names[b]}",
+                    rr.Mesh3D(
+                        vertex_positions=mesh.vertices,
+                        triangle_indices=mesh.faces,
+                        vertex_normals=mesh.vertex_normals,
+                        vertex_colors=None if colors is None else colors[:, :3],
+                    ),
+                    static=True,
+                )
 
     def __call__(self, frame: Frame) -> None:
         if not self.enabled:
@@ -126,8 +148,10 @@ class Recorder:
             return
         if shutil.disk_usage(self.path.parent).free < MIN_FREE_BYTES:
             self.enabled = False
-            warnings.warn(f"recording to {self.path} stopped: the disk is nearly full; the session goes on",
-                          stacklevel=2)
+            warnings.warn(
+                f"recording to {self.path} stopped: the disk is nearly full; the session goes on",
+                stacklevel=2,
+            )
             return
         t = np.array([f.t for f in frames])
         idx = [rr.TimeColumn("sim_time", duration=t)]
@@ -142,18 +166,37 @@ class Recorder:
         send = self.rec.send_columns
         for k in range(n_k):
             for b in range(1, self.model.nbody):
-                send(f"/world/w{k}/{self.names[b]}", indexes=idx,
-                     columns=rr.Transform3D.columns(translation=xpos[:, k, b], quaternion=xquat[:, k, b]))
+                send(
+                    f"/world/w{k}/{self.names[b]}",
+                    indexes=idx,
+                    columns=rr.Transform3D.columns(translation=xpos[:, k, b], quaternion=xquat[:, k, b]),
+                )
             send(f"/state/qpos/w{k}", indexes=idx, columns=rr.Scalars.columns(scalars=qpos[:, k]))
-            send(f"/command/w{k}", indexes=idx, columns=rr.Scalars.columns(scalars=np.stack([f.command[k] for f in frames])))
-            send(f"/velocity/w{k}", indexes=idx, columns=rr.Scalars.columns(scalars=np.stack([f.velocity[k] for f in frames])))
-            send(f"/torques/w{k}", indexes=idx, columns=rr.Scalars.columns(scalars=np.stack([f.torques[k] for f in frames])))
+            send(
+                f"/command/w{k}",
+                indexes=idx,
+                columns=rr.Scalars.columns(scalars=np.stack([f.command[k] for f in frames])),
+            )
+            send(
+                f"/velocity/w{k}",
+                indexes=idx,
+                columns=rr.Scalars.columns(scalars=np.stack([f.velocity[k] for f in frames])),
+            )
+            send(
+                f"/torques/w{k}",
+                indexes=idx,
+                columns=rr.Scalars.columns(scalars=np.stack([f.torques[k] for f in frames])),
+            )
             if all(f.latents is not None for f in frames):
                 lat = np.stack([f.latents[k] for f in frames])
                 send(f"/latents/w{k}", indexes=idx, columns=rr.Scalars.columns(scalars=lat))
                 if k == 0:
                     for u in range(min(6, lat.shape[1])):
-                        send(f"/latent_neurons/unit_{u}", indexes=idx, columns=rr.Scalars.columns(scalars=lat[:, u]))
+                        send(
+                            f"/latent_neurons/unit_{u}",
+                            indexes=idx,
+                            columns=rr.Scalars.columns(scalars=lat[:, u]),
+                        )
         for name in frames[0].rewards:
             vals = np.array([f.rewards.get(name, np.nan) for f in frames])
             send(f"/rewards/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=vals))

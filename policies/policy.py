@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 from rsl_rl.models import MLPModel
 
@@ -27,10 +28,29 @@ class Policy:
     def __call__(self, obs) -> torch.Tensor:
         return self.actor(obs)
 
-    def last_hidden_layer(self):
-        """The activation module after the last hidden Linear: hook it to read the latent neurons."""
-        acts = [m for m in self.actor.mlp if not isinstance(m, torch.nn.Linear)]
-        return acts[-1]
+
+class LatentTap:
+    """The activations of the actor's last hidden layer from its latest forward over all worlds.
+
+    These are the "latent neurons" of the plots, the t-SNE and the recording. `attach` moves the tap to
+    another actor (a newly loaded checkpoint).
+    """
+
+    def __init__(self, num_envs: int):
+        self.num_envs = num_envs
+        self.latest: np.ndarray | None = None
+        self._handle = None
+
+    def attach(self, actor: MLPModel) -> None:
+        if self._handle is not None:
+            self._handle.remove()
+        acts = [m for m in actor.mlp if not isinstance(m, torch.nn.Linear)]
+        self._handle = acts[-1].register_forward_hook(self._store)
+
+    def _store(self, module, inputs, output) -> None:
+        # PPO mini-batches also pass through here; only a forward over the worlds is a latent sample
+        if output.dim() == 2 and output.shape[0] == self.num_envs:
+            self.latest = output.detach().numpy()
 
 
 def build_actor(obs, ppo: PPOCfg, num_actions: int) -> MLPModel:

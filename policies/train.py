@@ -20,6 +20,7 @@ from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from ..core.recorder import attach
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
+from .policy import LatentTap
 from .ppo_cfg import PPOCfg
 
 
@@ -89,17 +90,26 @@ class Trainer:
             rrd.rename(self.run_dir / f"session.{n}.rrd")
         config_text = json.dumps({"env": env_cfg.to_dict(), "ppo": ppo.to_dict()}, indent=2, default=str)
         (self.run_dir / "config.json").write_text(config_text)
-        self.stream, self.recorder = attach(self.env, num_shown, rrd if record else None,
-                                            f"```json\n{config_text}\n```")
+        self.stream, self.recorder = attach(
+            self.env, num_shown, rrd if record else None, f"```json\n{config_text}\n```"
+        )
+        self.latents = LatentTap(self.env.num_envs)
+        self.latents.attach(self.runner.alg.actor)
+        self.stream.latent_source = lambda: self.latents.latest
         if self.recorder is not None:
             self.listeners.append(self._record_iteration)
         self._hook_logger()
 
     def _record_iteration(self, s: IterationStats) -> None:
         self.stream.iteration = s.iteration
-        self.recorder.log_iteration(s.iteration, {"mean_reward": s.mean_reward,
-                                                  "mean_episode_length": s.mean_episode_length,
-                                                  "steps_per_s": s.steps_per_s})
+        self.recorder.log_iteration(
+            s.iteration,
+            {
+                "mean_reward": s.mean_reward,
+                "mean_episode_length": s.mean_episode_length,
+                "steps_per_s": s.steps_per_s,
+            },
+        )
 
     def _hook_logger(self) -> None:
         """Replace rsl_rl's per-iteration printout with a progress line and our listeners."""

@@ -72,3 +72,12 @@ def test_feedforward_lifts_only_in_swing():
 def test_unknown_gait_lists_valid_ones():
     with pytest.raises(ValueError, match="valid gaits: stand, step, trot, pace, bound, pronk"):
         gaits.get_gait("gallop")
+
+
+def test_swing_lead_starts_the_lift_early_but_never_for_stand():
+    phase = np.array([[0.43, 0.45, 0.5, 0.99]], np.float32)
+    lift = gaits.swing_lift(phase, np.array([0.5]), lead=0.06)
+    assert lift[0, 0] == 0.0 and lift[0, 1] > 0.0 and lift[0, 2] > lift[0, 1] and lift[0, 3] < 0.5
+    assert np.all(
+        gaits.swing_lift(np.array([[0.0, 0.5, 0.97, 0.99]], np.float32), np.array([1.0]), 0.06) == 0
+    )

@@ -42,16 +42,28 @@ def test_session_rrd_holds_transforms_per_step_and_scalars(recorded_run):
         assert rows[f"/world/w0/{body}"] == steps, body
     assert rows["/world/w15/trunk"] == steps
     assert "/world/w16/trunk" not in rows, "16 worlds are shown by default"
-    for ent in ("/rewards/track_lin_vel_xy_exp", "/command/w0", "/velocity/w0", "/torques/w3", "/latents/w0",
-                "/latent_neurons/unit_5", "/state/qpos/w0", "/train/steps_per_s"):
+    for ent in (
+        "/rewards/track_lin_vel_xy_exp",
+        "/command/w0",
+        "/velocity/w0",
+        "/torques/w3",
+        "/latents/w0",
+        "/latent_neurons/unit_5",
+        "/state/qpos/w0",
+        "/train/steps_per_s",
+    ):
         assert rows.get(ent, 0) > 0, ent
     static = {ch.entity_path for ch in RrdReader(rrd).stream() if ch.is_static}
     assert {"/config", "/leglab/robot", "/world/w0/trunk"} <= static
 
 
 def test_rerun_verifies_the_file(recorded_run):
-    r = subprocess.run([str(RERUN), "rrd", "verify", str(recorded_run / "session.rrd")], capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [str(RERUN), "rrd", "verify", str(recorded_run / "session.rrd")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
 
 
@@ -61,7 +73,7 @@ def test_quaternions_are_xyzw(recorded_run):
     for ch in RrdReader(recorded_run / "session.rrd").stream():
         if ch.entity_path == "/world/w0/trunk" and not ch.is_static:
             last = ch
-    quat = np.asarray(last.to_record_batch().column("Transform3D:quaternion")[-1].values)
+    quat = np.array(last.to_record_batch().column("Transform3D:quaternion")[-1].as_py())[0]
     assert np.allclose(quat, np.r_[q_wxyz[1:], q_wxyz[0]], atol=1e-6)
 
 
@@ -94,8 +106,11 @@ def test_truncated_recording_still_replays(recorded_run, tmp_path):
 
 def test_sigkill_leaves_a_recording_that_replays(tmp_path):
     d = tmp_path / "killed"
-    p = subprocess.Popen([*LEGLAB, "train", "--num-envs", "16", "--iterations", "500", "--run-dir", str(d)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        [*LEGLAB, "train", "--num-envs", "16", "--iterations", "500", "--run-dir", str(d)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.time() + 240
         while not (d / "model_25.pt").exists():
@@ -111,8 +126,24 @@ def test_sigkill_leaves_a_recording_that_replays(tmp_path):
 
 def test_render_writes_mp4_with_frames_that_change(recorded_run, tmp_path):
     out = tmp_path / "video.mp4"
-    assert main(["render", "--run-dir", str(recorded_run), "--out", str(out), "--seconds", "1",
-                 "--width", "160", "--height", "120"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--run-dir",
+                str(recorded_run),
+                "--out",
+                str(out),
+                "--seconds",
+                "1",
+                "--width",
+                "160",
+                "--height",
+                "120",
+            ]
+        )
+        == 0
+    )
     frames = iio.imread(out)
     assert frames.shape[0] == 50 and frames.shape[1:3] == (120, 160)
     assert frames[0].std() > 5.0, "not blank"
@@ -121,12 +152,42 @@ def test_render_writes_mp4_with_frames_that_change(recorded_run, tmp_path):
 
 def test_render_still_and_recording(recorded_run, tmp_path):
     png = tmp_path / "frame.png"
-    assert main(["render", "--run-dir", str(recorded_run), "--out", str(png), "--seconds", "0.2",
-                 "--width", "96", "--height", "64"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--run-dir",
+                str(recorded_run),
+                "--out",
+                str(png),
+                "--seconds",
+                "0.2",
+                "--width",
+                "96",
+                "--height",
+                "64",
+            ]
+        )
+        == 0
+    )
     assert iio.imread(png).shape[:2] == (64, 96)
     mp4 = tmp_path / "rec.mp4"
-    assert main(["render", "--rrd", str(recorded_run / "session.rrd"), "--out", str(mp4), "--width", "96",
-                 "--height", "64"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                "--rrd",
+                str(recorded_run / "session.rrd"),
+                "--out",
+                str(mp4),
+                "--width",
+                "96",
+                "--height",
+                "64",
+            ]
+        )
+        == 0
+    )
     assert iio.imread(mp4).shape[0] == 72
 
 
