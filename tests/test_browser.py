@@ -51,26 +51,37 @@ def free_port() -> int:
 
 
 @pytest.fixture(scope="module")
-def lab_page(tmp_path_factory):
+def browser():
     import os
 
     if not os.path.exists(CHROMIUM):
         pytest.skip("Debian chromium is not installed (apt install chromium)")
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def lab_page(browser, tmp_path_factory):
     runs = tmp_path_factory.mktemp("runs")
     lab = Lab(runs, train_cfg=EnvCfg(num_envs=32), num_shown=4, ppo=PPOCfg(num_steps_per_env=24))
     viewer = Viewer(lab, port=free_port())
     lab.start()
     viewer.start()
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-        page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(viewer.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
-        yield lab, viewer, page
-        browser.close()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = ctx.new_page()
+    page.goto(viewer.url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    page.get_by_text("vx actual").wait_for(timeout=60_000)
+    yield lab, viewer, page
+    ctx.close()
     lab.shutdown()
     viewer.stop()
+
+
+def browser_of(page):
+    return page.context.browser
 
 
 def number_input(page, label: str):
@@ -151,7 +162,7 @@ def test_screenshot_is_not_blank_and_robots_move(lab_page, tmp_path):
 
 def test_second_tab_picks_its_own_world_and_leaving_breaks_nothing(lab_page):
     lab, viewer, page = lab_page
-    ctx = page.context.browser.new_context(viewport={"width": 1100, "height": 700})
+    ctx = browser_of(page).new_context(viewport={"width": 1100, "height": 700})
     other = ctx.new_page()
     other.goto(viewer.url)
     other.get_by_text("vx actual").wait_for(timeout=60_000)
@@ -188,25 +199,22 @@ def test_page_frame_rate(lab_page, capsys):
 
 
 @pytest.fixture(scope="module")
-def replay_page(tmp_path_factory):
-    import os
-
+def replay_page(browser, lab_page, tmp_path_factory):
     from leglab.app.cli import main
     from leglab.app.replay import read_recording
 
-    if not os.path.exists(CHROMIUM):
-        pytest.skip("Debian chromium is not installed (apt install chromium)")
+    lab, _, _ = lab_page
+    lab.paused.set()  # the live lab's training would only slow this module's replay down
     d = tmp_path_factory.mktemp("replay") / "run"
     assert main(["train", "--num-envs", "16", "--iterations", "4", "--run-dir", str(d)]) == 0
     viewer = Viewer(port=free_port(), replay=read_recording(d / "session.rrd"))
     viewer.start()
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
-        page = browser.new_page(viewport={"width": 1280, "height": 800})
-        page.goto(viewer.url)
-        page.get_by_text("Recorded commands").wait_for(timeout=60_000)
-        yield viewer, page, d
-        browser.close()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = ctx.new_page()
+    page.goto(viewer.url)
+    page.get_by_text("Recorded commands").wait_for(timeout=60_000)
+    yield viewer, page, d
+    ctx.close()
     viewer.stop()
 
 
@@ -239,7 +247,7 @@ def test_exported_html_opens_offline_and_draws(replay_page, tmp_path):
     _, page, run = replay_page
     out = tmp_path / "page.html"
     assert main(["export-html", str(run / "session.rrd"), "--out", str(out)]) == 0
-    ctx = page.context.browser.new_context(offline=True)
+    ctx = browser_of(page).new_context(offline=True)
     p = ctx.new_page()
     errors = []
     p.on("pageerror", lambda e: errors.append(str(e)))
