@@ -174,10 +174,7 @@ class Lab:
         if ch.kind == "command":
             return env.command.apply(ch.worlds, ch.label, ch.value)
         if ch.kind == "reset":
-            env.reset_worlds(ch.worlds)
-            env._read_state()
-            env._compute_phase()
-            env._obs = env._observations()
+            env.reset_now(ch.worlds)
             if self.policy is not None:
                 self.policy.obs_changed = True
             return len(ch.worlds)

@@ -62,19 +62,10 @@ def render_policy(
     period_scale: float = 1.0,
     amplitude_scale: float = 1.0,
 ) -> Path:
-    from ..core.env import VelocityEnv
-    from ..policies.checkpoints import latest_checkpoint
-    from ..policies.policy import load_policy, run_env_cfg
+    from ..policies.evaluate import EvalCommand, fixed_command_env
 
-    if seconds <= 0:
-        raise ValueError(f"--seconds must be positive, got {seconds}")
-    latest_checkpoint(run_dir)
-    cfg = run_env_cfg(run_dir)
-    cfg.num_envs, cfg.episode_s = 1, seconds + 1
-    env = VelocityEnv(cfg)
-    policy = load_policy(run_dir, env.get_observations(), env.num_actions)
-    env.command.set_fixed(vx, vy, yaw, period_scale, amplitude_scale)
-    obs = env.get_observations()
+    command = EvalCommand(vx, vy, yaw, period_scale, amplitude_scale)
+    env, policy, obs = fixed_command_env(run_dir, command, num_envs=1, seconds=seconds)
     qpos = []
     still = out.suffix.lower() in (".png", ".jpg", ".jpeg")
     for _ in range(int(round(seconds / env.dt))):

@@ -150,10 +150,7 @@ class Viewer:
             h["Step"] = gui.add_button("Step")
             h["Reset"] = gui.add_button("Reset")
             h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, lab.speed)
-            h["world"] = gui.add_slider(
-                "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
-            )
-            h["camera follow"] = gui.add_checkbox("camera follow", True)
+            self._add_view_controls(st)
 
         @h["Pause"].on_update
         def _(_):
@@ -171,15 +168,6 @@ class Viewer:
         def _(_):
             lab.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
 
-        @h["world"].on_update
-        def _(_):
-            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
-            self._sync_commands(st)
-
-        @h["camera follow"].on_update
-        def _(_):
-            st.follow = bool(h["camera follow"].value)
-
         with gui.add_folder("Commands"):
             for ctl in lab.env.command.controls():
                 if ctl.kind == "slider":
@@ -194,6 +182,24 @@ class Viewer:
         st.plots = Plots(gui, self.reward_names)
         self.tsne.build(gui, st.client)
 
+    def _add_view_controls(self, st: ClientState) -> None:
+        """This page's `world` selector and `camera follow` toggle (live and replay alike)."""
+        gui, h = st.client.gui, st.handles
+        h["world"] = gui.add_slider(
+            "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
+        )
+        h["camera follow"] = gui.add_checkbox("camera follow", True)
+
+        @h["world"].on_update
+        def _(_):
+            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
+            if self.replay is None:
+                self._sync_commands(st)
+
+        @h["camera follow"].on_update
+        def _(_):
+            st.follow = bool(h["camera follow"].value)
+
     def _build_replay_gui(self, st: ClientState) -> None:
         """Timeline controls and the recorded commands, read-only."""
         gui, h, rp = st.client.gui, st.handles, self.replay
@@ -201,10 +207,7 @@ class Viewer:
             h["Pause"] = gui.add_checkbox("Pause", rp.paused.is_set())
             h["time"] = gui.add_slider("time", 0.0, max(rp.duration, 0.02), 0.02, 0.0)
             h["speed"] = gui.add_slider("speed", 0.1, 4.0, 0.1, rp.speed)
-            h["world"] = gui.add_slider(
-                "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
-            )
-            h["camera follow"] = gui.add_checkbox("camera follow", True)
+            self._add_view_controls(st)
 
         @h["Pause"].on_update
         def _(_):
@@ -218,14 +221,6 @@ class Viewer:
         @h["speed"].on_update
         def _(_):
             rp.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
-
-        @h["world"].on_update
-        def _(_):
-            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
-
-        @h["camera follow"].on_update
-        def _(_):
-            st.follow = bool(h["camera follow"].value)
 
         with gui.add_folder("Recorded commands"):
             for label in COMMAND_LABELS:

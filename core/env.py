@@ -192,6 +192,14 @@ class VelocityEnv(VecEnv):
         self.u[ids] = 0.0
         self.air_time[ids] = 0.0
 
+    def reset_now(self, ids: np.ndarray) -> TensorDict:
+        """Reset worlds `ids` outside a step (a user's Reset, an evaluation's start); return fresh observations."""
+        self.reset_worlds(np.asarray(ids, dtype=np.int64))
+        self._read_state()
+        self._compute_phase()
+        self._obs = self._observations()
+        return self._obs
+
     def _read_state(self) -> None:
         s = self.sim
         self.sensordata = s.sensordata

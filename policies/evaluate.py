@@ -6,10 +6,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from tensordict import TensorDict
 
 from ..core.env import VelocityEnv
 from .checkpoints import latest_checkpoint
-from .policy import load_policy, run_env_cfg
+from .policy import Policy, load_policy, run_env_cfg
 
 
 @dataclass
@@ -23,15 +24,10 @@ class EvalCommand:
     """None keeps the gait the policy was trained on"""
 
 
-def evaluate(
-    run_dir: Path,
-    command: EvalCommand,
-    seconds: float = 20.0,
-    num_envs: int = 64,
-    warmup_s: float = 1.0,
-    seed: int = 12345,
-) -> dict:
-    """Run the latest checkpoint; tracking is averaged over worlds still alive, after `warmup_s`."""
+def fixed_command_env(
+    run_dir: Path, command: EvalCommand, num_envs: int, seconds: float, seed: int = 12345
+) -> tuple[VelocityEnv, Policy, TensorDict]:
+    """Fresh worlds of a run's task, all held at one command, its latest policy, and the first observations."""
     if seconds <= 0:
         raise ValueError(f"--seconds must be positive, got {seconds}")
     latest_checkpoint(run_dir)  # fail early, with a clear message, when there is none
@@ -42,13 +38,21 @@ def evaluate(
         cfg.gait = command.gait
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions)
-    env.command.set_fixed(
-        command.vx, command.vy, command.yaw, command.period_scale, command.amplitude_scale, command.gait
-    )
-    env.reset_worlds(np.arange(num_envs))
-    env._read_state()
-    env._compute_phase()
-    obs = env._observations()
+    c = command
+    env.command.set_fixed(c.vx, c.vy, c.yaw, c.period_scale, c.amplitude_scale, c.gait)
+    return env, policy, env.reset_now(np.arange(num_envs))
+
+
+def evaluate(
+    run_dir: Path,
+    command: EvalCommand,
+    seconds: float = 20.0,
+    num_envs: int = 64,
+    warmup_s: float = 1.0,
+    seed: int = 12345,
+) -> dict:
+    """Run the latest checkpoint; tracking is averaged over worlds still alive, after `warmup_s`."""
+    env, policy, obs = fixed_command_env(run_dir, command, num_envs, seconds, seed)
     alive = np.ones(num_envs, bool)
     err = {"vx": [], "vy": [], "yaw": []}
     vx_all, match = [], []
