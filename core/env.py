@@ -59,7 +59,7 @@ class VelocityEnv(VecEnv):
         ]
 
         # domain randomisation: foot friction per world (feet have priority, so theirs is used)
-        foot_geoms = [mujoco_id(m, "geom", s) for s in self.robot.foot_sites]
+        foot_geoms = [mujoco_id(m, "geom", s) for s in self.robot.foot_geoms]
         fr = self.sim.batch.expand("geom_friction")
         self.friction = self.rng.uniform(*cfg.friction, self.num_envs).astype(np.float32)
         for g in foot_geoms:

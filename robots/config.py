@@ -26,6 +26,8 @@ class RobotCfg:
     """touch sensors on the feet, in `legs` order"""
     foot_sites: tuple[str, ...] = ("FL_foot", "FR_foot", "RL_foot", "RR_foot")
     """sites at the foot centres, in `legs` order"""
+    foot_geoms: tuple[str, ...] = ("FL_foot", "FR_foot", "RL_foot", "RR_foot")
+    """the feet's collision geoms (their friction is randomised), in `legs` order"""
     trunk_sensor: str = "trunk_touch"
     """touch sensor around the trunk: contact there ends the episode"""
     undesired_contact_sensors: tuple[str, ...] = ()

@@ -258,3 +258,28 @@ def test_exported_html_opens_offline_and_draws(replay_page, tmp_path):
     ctx.close()
     assert not errors, errors
     assert shot.std() > 5.0
+
+
+def test_bad_checkpoint_choices_are_refused_and_the_running_policy_stays(lab_page):
+    from leglab.app.lab import Change
+    from leglab.policies.checkpoints import CheckpointError
+
+    lab, _, _ = lab_page
+    bad = lab.runs_root / "broken"
+    bad.mkdir(exist_ok=True)
+    (bad / "config.json").write_text((lab.run_dir / "config.json").read_text())
+    (bad / "model_3.pt").write_bytes(b"garbage")
+    assert "broken/model_3.pt" in lab.checkpoints()
+    got = []
+    for choice in ("../../etc/passwd", "/etc/hostname", "broken/model_3.pt"):
+        lab.queue.put(Change("checkpoint", value=choice, reply=got.append))
+    was_paused = lab.paused.is_set()
+    lab.paused.clear()
+    deadline = time.time() + 30
+    while len(got) < 3 and time.time() < deadline:
+        time.sleep(0.05)
+    if was_paused:
+        lab.paused.set()
+    assert len(got) == 3 and all(isinstance(r, CheckpointError) for r in got), got
+    assert "not a checkpoint under" in str(got[0]) and "corrupt" in str(got[2])
+    assert lab.mode == "train" and lab.policy is None and not lab.trainer.stop_requested
