@@ -13,7 +13,7 @@ from pathlib import Path
 import viser
 from mjviser import ViserMujocoScene
 
-from ..core.frames import Kinematics
+from ..core.frames import Kinematics, display_offsets
 from ..robots import get_robot
 from .replay import read_recording
 
@@ -22,7 +22,7 @@ def serialize_recording(rrd: Path, fps: float = 25.0, max_seconds: float | None 
     robot_id, frames = read_recording(rrd)
     robot = get_robot(robot_id)
     model = robot.load_model()
-    kin = Kinematics(model, robot.foot_sites)
+    kin = Kinematics(model, robot.foot_sites, display_offsets(frames[0].qpos.shape[0]))
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         scene = ViserMujocoScene(server, model, frames[0].qpos.shape[0])

@@ -42,10 +42,13 @@ def serve(
     print(f"leglab lab: {viewer.url}  ({what}; Ctrl-C to stop)", flush=True)
     if lab.recorder is not None:
         print(f"recording to {lab.recorder.path}", flush=True)
+
     def _terminate(signum, frame):
         raise KeyboardInterrupt
 
-    signal.signal(signal.SIGTERM, _terminate)  # `kill` stops the lab as Ctrl-C does: save, close the recording
+    signal.signal(
+        signal.SIGTERM, _terminate
+    )  # `kill` stops the lab as Ctrl-C does: save, close the recording
     try:
         while lab.thread.is_alive():
             time.sleep(0.5)

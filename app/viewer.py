@@ -17,7 +17,7 @@ import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
-from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame
+from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
 
@@ -91,7 +91,8 @@ class Viewer:
         self.server.scene.configure_default_lights(True, cast_shadow=False)
         self.server.scene.configure_environment_map(None)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
-        self.kin = Kinematics(model, robot.foot_sites)
+        self.offsets = display_offsets(k)
+        self.kin = Kinematics(model, robot.foot_sites, self.offsets)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
         self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * 10))
         self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * 10))
@@ -352,7 +353,7 @@ class Viewer:
             return
         k = st.world
         frames = list(self.poses)
-        p = frames[0].qpos[k, :3].astype(np.float64).copy()
+        p = frames[0].qpos[k, :3].astype(np.float64) + self.offsets[k]
         w, x, y, z = frames[0].qpos[k, 3:7]
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         pts = [p.copy()]
@@ -365,7 +366,7 @@ class Viewer:
             pts.append(p.copy())
         pts = np.array(pts)
         seg = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
-        actual = np.array([f.qpos[k, :3] for f in frames])
+        actual = np.array([f.qpos[k, :3] for f in frames]) + self.offsets[k]
         seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
         if st.path_handle is None:
             st.path_handle = (

@@ -72,10 +72,26 @@ def frame_from_env(
     )
 
 
+def display_offsets(num_worlds: int, spacing: float = 1.5) -> np.ndarray:
+    """(K, 3) grid positions, centred on the origin, at which the shown worlds are drawn side by side.
+
+    Every simulated world starts at its own origin; drawn as they are, K robots would overlap.
+    """
+    cols = int(np.ceil(np.sqrt(num_worlds)))
+    i = np.arange(num_worlds)
+    grid = np.stack([i % cols, i // cols, np.zeros(num_worlds)], axis=1).astype(np.float64)
+    grid[:, :2] -= grid[:, :2].mean(axis=0)
+    return grid * spacing
+
+
 class Kinematics:
     """Body and site poses from qpos, one world at a time (cheap: only K worlds, at frame rate)."""
 
-    def __init__(self, model: mujoco.MjModel, site_names: tuple[str, ...] = ()):
+    def __init__(
+        self, model: mujoco.MjModel, site_names: tuple[str, ...] = (), offsets: np.ndarray | None = None
+    ):
+        """With `offsets` (K, 3), world i's poses are shifted by offsets[i] (see `display_offsets`)."""
+        self.offsets = offsets
         self.model = model
         self.data = mujoco.MjData(model)
         self.sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in site_names]
@@ -91,6 +107,9 @@ class Kinematics:
             xpos[i] = self.data.xpos
             xmat[i] = self.data.xmat.reshape(nb, 3, 3)
             site[i] = self.data.site_xpos[self.sites]
+        if self.offsets is not None:
+            xpos[:, 1:] += self.offsets[:k, None]  # body 0 is the world itself
+            site += self.offsets[:k, None]
         return xpos, xmat, site
 
 

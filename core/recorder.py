@@ -18,7 +18,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .frames import Frame
+from .frames import Frame, display_offsets
 
 APP_ID = "leglab"
 MIN_FREE_BYTES = 64 * 1024 * 1024
@@ -99,7 +99,10 @@ class Recorder:
             static=True,
         )
         meshes = body_meshes(model)
+        offsets = display_offsets(num_shown)
         for k in range(num_shown):
+            # each world drawn at its own grid cell, as in the browser lab; body transforms are relative to it
+            self.rec.log(f"/world/w{k}", rr.Transform3D(translation=offsets[k]), static=True)
             for b, mesh in meshes.items():
                 colors = getattr(mesh.visual, "vertex_colors", None)
                 self.rec.log(
