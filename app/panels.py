@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from typing import TYPE_CHECKING
 
@@ -113,8 +114,9 @@ class TrainingPanel:
             h["status"] = gui.add_markdown(self.status_text())
             h["progress"] = gui.add_progress_bar(0.0, animated=lab.mode == "train")
             h["save checkpoint"] = gui.add_button("save checkpoint", disabled=lab.trainer is None)
-            options = lab.checkpoints() or ["(none)"]
-            h["checkpoint"] = gui.add_dropdown("checkpoint", options, initial_value=options[-1])
+            # "(none)" first: the page never picks a checkpoint until the user does
+            options = ["(none)", *lab.checkpoints()]
+            h["checkpoint"] = gui.add_dropdown("checkpoint", options, initial_value="(none)")
 
         @h["save checkpoint"].on_click
         def _(_):
@@ -145,16 +147,21 @@ class TrainingPanel:
 
             lab.queue.put(Change("checkpoint", value=h["checkpoint"].value, reply=reply))
 
+        last_refresh = [time.perf_counter()]
+
         def tick():
             h["status"].content = self.status_text()
             s = lab.train_stats
             h["progress"].value = 100.0 * (s.fraction_done if s and lab.mode == "train" else 1.0)
+            if time.perf_counter() - last_refresh[0] > 5.0:  # new checkpoints appear as training saves them
+                last_refresh[0] = time.perf_counter()
+                self.refresh_choices()
 
         self.st.handles["_training_tick"] = tick
 
     def refresh_choices(self) -> None:
         h = self.st.handles
-        opts = self.viewer.lab.checkpoints() or ["(none)"]
+        opts = ["(none)", *self.viewer.lab.checkpoints()]
         self.st.syncing = True
         h["checkpoint"].options = opts
         self.st.syncing = False

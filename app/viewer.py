@@ -24,6 +24,8 @@ from .panels import Plots, TrainingPanel, TsnePanel
 # a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
 
+MAX_TRAIL_STEP = 0.5
+"""longest trail segment drawn [m]; at 10 Hz a walking robot moves well under this"""
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
 
@@ -311,7 +313,10 @@ class Viewer:
             if plots and len(self.trails) >= 2:
                 tr = np.stack(self.trails, axis=0)  # (T, K, 5, 3)
                 seg = np.stack([tr[:-1], tr[1:]], axis=-2).reshape(-1, 2, 3)
-                self.trail_handle.points = seg.astype(np.float32)
+                # a reset teleports a world home: drop that jump rather than draw it across the scene
+                seg = seg[np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1) < MAX_TRAIL_STEP]
+                if len(seg):
+                    self.trail_handle.points = seg.astype(np.float32)
             with self.clients_lock:
                 clients = list(self.clients.values())
             for st in clients:
@@ -349,11 +354,16 @@ class Viewer:
 
     def _show_paths(self, st: ClientState) -> None:
         """The commanded path of the selected world over the trail window, beside the actual one."""
-        if len(self.poses) < 2:
-            return
         k = st.world
         frames = list(self.poses)
-        p = frames[0].qpos[k, :3].astype(np.float64) + self.offsets[k]
+        actual = np.array([f.qpos[k, :3] for f in frames]).reshape(-1, 3) + self.offsets[k]
+        jumps = np.flatnonzero(np.linalg.norm(np.diff(actual, axis=0), axis=1) >= MAX_TRAIL_STEP)
+        if jumps.size:  # the world was reset inside the window: draw only what came after
+            actual, frames = actual[jumps[-1] + 1 :], frames[jumps[-1] + 1 :]
+        if len(frames) < 2:
+            return
+        # integrate the commanded body-frame velocities from where the window starts
+        p = actual[0].astype(np.float64)
         w, x, y, z = frames[0].qpos[k, 3:7]
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         pts = [p.copy()]
@@ -366,7 +376,6 @@ class Viewer:
             pts.append(p.copy())
         pts = np.array(pts)
         seg = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
-        actual = np.array([f.qpos[k, :3] for f in frames]) + self.offsets[k]
         seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
         if st.path_handle is None:
             st.path_handle = (

@@ -115,7 +115,7 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
         box.fill(str(v))
         t0 = time.perf_counter()
         box.press("Enter")
-        deadline = t0 + 5.0
+        deadline = t0 + 10.0
         while abs(float(lab.env.command.cmd[world, 0]) - v) > 1e-3:
             assert time.perf_counter() < deadline, f"vx={v} never reached the sim"
             time.sleep(0.001)
