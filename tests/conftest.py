@@ -1,4 +1,9 @@
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -28,3 +33,34 @@ def tiny_mjcf() -> str:
   <sensor><touch name="foot_touch" site="foot"/></sensor>
 </mujoco>
 """
+
+
+@pytest.fixture
+def sigkill_training():
+    """Start `leglab train` in a subprocess, SIGKILL it once `model_25.pt` exists; return the run folder."""
+
+    def run(run_dir: Path, iterations: int = 200) -> Path:
+        cmd = [
+            sys.executable,
+            "-m",
+            "leglab",
+            "train",
+            "--num-envs",
+            "16",
+            "--iterations",
+            str(iterations),
+            "--run-dir",
+            str(run_dir),
+        ]
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.time() + 240
+            while not (run_dir / "model_25.pt").exists():
+                assert time.time() < deadline and p.poll() is None, "no checkpoint appeared"
+                time.sleep(0.2)
+        finally:
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait()
+        return run_dir
+
+    return run

@@ -1,9 +1,6 @@
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -72,21 +69,8 @@ def test_bad_train_arguments_name_the_valid_values(args, message, capsys):
     assert message in capsys.readouterr().err
 
 
-def test_sigkill_loses_at_most_one_interval_and_resume_continues(tmp_path):
-    d = tmp_path / "killed"
-    p = subprocess.Popen(
-        [*LEGLAB, "train", "--num-envs", "16", "--iterations", "200", "--run-dir", str(d)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.time() + 240
-        while not (d / "model_25.pt").exists():
-            assert time.time() < deadline and p.poll() is None, "no checkpoint appeared"
-            time.sleep(0.2)
-    finally:
-        os.kill(p.pid, signal.SIGKILL)
-        p.wait()
+def test_sigkill_loses_at_most_one_interval_and_resume_continues(tmp_path, sigkill_training):
+    d = sigkill_training(tmp_path / "killed", iterations=200)
     assert not list(d.glob("*.tmp")) or all(not t.name.startswith("model_25") for t in d.glob("*.tmp"))
     r = run("train", "--num-envs", "16", "--iterations", "2", "--run-dir", str(d), "--resume")
     assert r.returncode == 0, r.stderr

@@ -1,10 +1,7 @@
 """Recording to .rrd (read back with rerun's own reader), replay frames, headless render, HTML export."""
 
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -104,21 +101,8 @@ def test_truncated_recording_still_replays(recorded_run, tmp_path):
         assert "cut.rrd" in str(e)
 
 
-def test_sigkill_leaves_a_recording_that_replays(tmp_path):
-    d = tmp_path / "killed"
-    p = subprocess.Popen(
-        [*LEGLAB, "train", "--num-envs", "16", "--iterations", "500", "--run-dir", str(d)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.time() + 240
-        while not (d / "model_25.pt").exists():
-            assert time.time() < deadline and p.poll() is None
-            time.sleep(0.2)
-    finally:
-        os.kill(p.pid, signal.SIGKILL)
-        p.wait()
+def test_sigkill_leaves_a_recording_that_replays(tmp_path, sigkill_training):
+    d = sigkill_training(tmp_path / "killed", iterations=500)
     robot, frames = read_recording(d / "session.rrd")
     assert robot == "quadruped"
     assert len(frames) >= 25 * 24 - 200, "frames up to (about) the kill are there"
