@@ -5,7 +5,10 @@ from __future__ import annotations
 import json
 import os
 import sys
-from dataclasses import dataclass
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering needs no display; set before mujoco loads
+
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
@@ -13,8 +16,7 @@ import tyro
 
 from ..core.config import ACTIONS, ActionCfg, EnvCfg
 from ..policies.checkpoints import CheckpointError
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering needs no display
+from ..policies.evaluate import EvalCommand
 
 
 @dataclass
@@ -79,24 +81,19 @@ class Eval:
     """Run the latest checkpoint of a run on fresh worlds under a fixed command."""
 
     run_dir: Path
-    vx: float = 0.5
-    vy: float = 0.0
-    yaw: float = 0.0
-    period_scale: float = 1.0
-    amplitude_scale: float = 1.0
-    gait: str | None = None
+    command: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes] = field(default_factory=EvalCommand)
+    """--vx --vy --yaw --period-scale --amplitude-scale --gait"""
     seconds: float = 20.0
     num_envs: int = 64
     json: bool = False
     """print one JSON object as the last line"""
 
     def __call__(self) -> None:
-        from ..policies.evaluate import EvalCommand, evaluate
+        from ..policies.evaluate import evaluate
 
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
-        cmd = EvalCommand(self.vx, self.vy, self.yaw, self.period_scale, self.amplitude_scale, self.gait)
-        res = evaluate(self.run_dir, cmd, self.seconds, self.num_envs)
+        res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs)
         if self.json:
             print(json.dumps(res))
         else:
@@ -247,11 +244,8 @@ class Render:
     seconds: float = 5.0
     width: int = 640
     height: int = 480
-    vx: float = 0.5
-    vy: float = 0.0
-    yaw: float = 0.0
-    period_scale: float = 1.0
-    amplitude_scale: float = 1.0
+    command: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes] = field(default_factory=EvalCommand)
+    """--vx --vy --yaw --period-scale --amplitude-scale --gait"""
     world: int = 0
     """which shown world of a recording"""
 
@@ -265,18 +259,7 @@ class Render:
         if self.rrd is not None:
             out = render_recording(self.rrd, self.out, self.width, self.height, self.world, self.seconds)
         else:
-            out = render_policy(
-                self.run_dir,
-                self.out,
-                self.seconds,
-                self.width,
-                self.height,
-                self.vx,
-                self.vy,
-                self.yaw,
-                self.period_scale,
-                self.amplitude_scale,
-            )
+            out = render_policy(self.run_dir, self.out, self.seconds, self.width, self.height, self.command)
         print(f"wrote {out}")
 
 

@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
+if TYPE_CHECKING:
+    from ..policies.evaluate import EvalCommand
 
 
 def _camera() -> mujoco.MjvCamera:
@@ -56,15 +60,11 @@ def render_policy(
     seconds: float,
     width: int,
     height: int,
-    vx: float = 0.5,
-    vy: float = 0.0,
-    yaw: float = 0.0,
-    period_scale: float = 1.0,
-    amplitude_scale: float = 1.0,
+    command: EvalCommand | None = None,
 ) -> Path:
     from ..policies.evaluate import EvalCommand, fixed_command_env
 
-    command = EvalCommand(vx, vy, yaw, period_scale, amplitude_scale)
+    command = command or EvalCommand()
     env, policy, obs = fixed_command_env(run_dir, command, num_envs=1, seconds=seconds)
     qpos = []
     still = out.suffix.lower() in (".png", ".jpg", ".jpeg")
