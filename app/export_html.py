@@ -34,8 +34,8 @@ def serialize_recording(rrd: Path, fps: float = 25.0, max_seconds: float | None 
                 break
             if last is not None and f.t - last < 1.0 / fps - 1e-9:
                 continue
-            xpos, xmat, _ = kin(f.qpos)
-            scene.update_from_arrays(xpos, xmat)
+            poses = kin(f.qpos)
+            scene.update_from_arrays(poses.xpos, poses.xmat)
             ser.insert_sleep(0.0 if last is None else float(f.t - last))
             last = f.t
         return ser.serialize()

@@ -135,9 +135,6 @@ class Viewer:
         with self.clients_lock:
             self.clients.pop(client.client_id, None)
 
-    def _queue(self, st: ClientState, change: Change) -> None:
-        self.lab.queue.put(change)
-
     def _targets(self, st: ClientState) -> np.ndarray:
         if st.handles["apply to all"].value:
             return np.arange(self.lab.env.num_envs)
@@ -165,7 +162,7 @@ class Viewer:
 
         @h["Reset"].on_click
         def _(_):
-            self._queue(st, Change("reset", self._targets(st)))
+            self.lab.queue.put(Change("reset", self._targets(st)))
 
         @h["speed"].on_update
         def _(_):
@@ -248,7 +245,7 @@ class Viewer:
                     handle.value = applied
                     st.syncing = False
 
-            self._queue(st, Change("command", self._targets(st), label, handle.value, reply))
+            self.lab.queue.put(Change("command", self._targets(st), label, handle.value, reply))
 
         return cb
 
@@ -303,7 +300,7 @@ class Viewer:
             self._stop.wait(max(period - (time.perf_counter() - t0), 0.001))
 
     def show(self, frame: Frame, plots: bool = True) -> None:
-        xpos, xmat, feet = self.kin(frame.qpos)
+        xpos, xmat, _, feet = self.kin(frame.qpos)
         self.history.append(frame)
         if plots:  # trails and paths at the plots' rate (10 Hz): resending them every frame stalls the page
             self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet

@@ -11,6 +11,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -84,6 +85,17 @@ def display_offsets(num_worlds: int, spacing: float = 1.5) -> np.ndarray:
     return grid * spacing
 
 
+class Poses(NamedTuple):
+    xpos: np.ndarray
+    """(K, nbody, 3) body positions [m]"""
+    xmat: np.ndarray
+    """(K, nbody, 3, 3) body rotation matrices"""
+    xquat: np.ndarray
+    """(K, nbody, 4) body orientations, MuJoCo's wxyz"""
+    sites: np.ndarray
+    """(K, nsite, 3) positions of the requested sites [m]"""
+
+
 class Kinematics:
     """Body and site poses from qpos, one world at a time (cheap: only K worlds, at frame rate)."""
 
@@ -96,21 +108,22 @@ class Kinematics:
         self.data = mujoco.MjData(model)
         self.sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in site_names]
 
-    def __call__(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def __call__(self, qpos: np.ndarray) -> Poses:
         k = qpos.shape[0]
         nb = self.model.nbody
-        xpos, xmat = np.empty((k, nb, 3)), np.empty((k, nb, 3, 3))
+        xpos, xmat, xquat = np.empty((k, nb, 3)), np.empty((k, nb, 3, 3)), np.empty((k, nb, 4))
         site = np.empty((k, len(self.sites), 3))
         for i in range(k):
             self.data.qpos[:] = qpos[i]
             mujoco.mj_kinematics(self.model, self.data)
             xpos[i] = self.data.xpos
             xmat[i] = self.data.xmat.reshape(nb, 3, 3)
+            xquat[i] = self.data.xquat
             site[i] = self.data.site_xpos[self.sites]
         if self.offsets is not None:
             xpos[:, 1:] += self.offsets[:k, None]  # body 0 is the world itself
             site += self.offsets[:k, None]
-        return xpos, xmat, site
+        return Poses(xpos, xmat, xquat, site)
 
 
 @dataclass

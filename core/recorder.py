@@ -18,7 +18,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .frames import Frame, display_offsets
+from .frames import Frame, Kinematics, display_offsets
 
 APP_ID = "leglab"
 MIN_FREE_BYTES = 64 * 1024 * 1024
@@ -80,7 +80,7 @@ class Recorder:
         ]
         self.rec = rr.RecordingStream(APP_ID)
         self.rec.save(str(self.path), default_blueprint=blueprint())
-        self.data = mujoco.MjData(model)
+        self.kin = Kinematics(model)  # body transforms relative to each world's grid cell
         self.flush_every = flush_every
         self.buf: list[Frame] = []
         self.lock = threading.Lock()
@@ -163,7 +163,8 @@ class Recorder:
             idx.append(rr.TimeColumn("iteration", sequence=np.array(its)))
         qpos = np.stack([f.qpos for f in frames])  # (T, K, nq)
         n_t, n_k = qpos.shape[:2]
-        xpos, xquat = self._kinematics(qpos.reshape(n_t * n_k, -1))
+        poses = self.kin(qpos.reshape(n_t * n_k, -1))
+        xpos, xquat = poses.xpos, wxyz_to_xyzw(poses.xquat)
         xpos = xpos.reshape(n_t, n_k, -1, 3)
         xquat = xquat.reshape(n_t, n_k, -1, 4)
         send = self.rec.send_columns
@@ -205,17 +206,6 @@ class Recorder:
             send(f"/rewards/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=vals))
         self.rec.flush()
         self.frames += len(frames)
-
-    def _kinematics(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        d, m = self.data, self.model
-        xpos = np.empty((qpos.shape[0], m.nbody, 3))
-        xquat = np.empty((qpos.shape[0], m.nbody, 4))
-        for i, q in enumerate(qpos):
-            d.qpos[:] = q
-            mujoco.mj_kinematics(m, d)
-            xpos[i] = d.xpos
-            xquat[i] = d.xquat
-        return xpos, wxyz_to_xyzw(xquat)
 
     def close(self) -> None:
         with self.lock:

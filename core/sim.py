@@ -94,9 +94,3 @@ class BatchSim:
         self.qpos[ids] = qpos
         self.qvel[ids] = qvel
         self.batch.forward(ids=ids)
-
-    def body_poses(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World positions (K, nbody, 3) and rotation matrices (K, nbody, 3, 3) of worlds `ids`."""
-        xpos = self.batch.bind("xpos")
-        xmat = self.batch.bind("xmat")
-        return xpos[ids].copy(), xmat[ids].reshape(len(ids), -1, 3, 3).copy()

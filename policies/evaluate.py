@@ -64,7 +64,7 @@ def evaluate(
         alive &= ~env.terminated
         if t < warm or not alive.any():
             continue
-        v, w, c = env_last_state(env)
+        v, w, c = env.base_lin_vel, env.base_ang_vel, env.cmd  # body frame, as of the step just taken
         a = alive
         err["vx"].append(np.abs(v[a, 0] - c[a, 0]))
         err["vy"].append(np.abs(v[a, 1] - c[a, 1]))
@@ -89,8 +89,3 @@ def evaluate(
         "num_envs": num_envs,
         "unstable_resets": int(env.unstable_count),
     }
-
-
-def env_last_state(env: VelocityEnv) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Body-frame linear and angular velocity, and the command, as of the step just taken."""
-    return env.base_lin_vel, env.base_ang_vel, env.cmd

@@ -59,7 +59,7 @@ def test_latest_frame_keeps_only_the_newest():
 def test_kinematics_places_the_trunk_at_qpos(env):
     kin = Kinematics(env.sim.model, env.robot.foot_sites)
     q = env.sim.qpos[:3].copy()
-    xpos, xmat, feet = kin(q)
+    xpos, _, _, feet = kin(q)
     assert np.allclose(xpos[:, 1], q[:, :3])
     assert feet.shape == (3, 4, 3) and np.all(feet[:, :, 2] < q[:, None, 2])
 
