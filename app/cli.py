@@ -10,7 +10,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering needs no displa
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Literal
 
 import tyro
 
@@ -27,6 +27,11 @@ class Train:
     gait: str = "trot"
     action: str = "instruction"
     """instruction (feedforward + bounded feedback) or joint (baseline)"""
+    method: str = "inl"
+    """inl (instruction learning), mimic (imitation with a mimic reward) or bc_curriculum (seed 001);
+    the imitation methods use the joint action"""
+    terrain: str = "flat"
+    """flat, rock, moss, snow, sand or rough"""
     num_envs: int = 512
     minutes: float | None = None
     """wall-clock budget [min]; the default budget is 3 minutes"""
@@ -41,6 +46,7 @@ class Train:
     """do not write session.rrd"""
 
     def __call__(self) -> None:
+        from ..policies.methods import get_method
         from ..policies.ppo_cfg import PPOCfg
         from ..policies.train import Trainer, default_run_dir
 
@@ -58,16 +64,21 @@ class Train:
             num_envs=self.num_envs,
             seed=self.seed,
             action=ActionCfg(kind=self.action),
+            terrain=self.terrain,
         )
         cfg.validate()
-        run_dir = self.run_dir or default_run_dir(self.robot, self.gait, self.action)
+        get_method(self.method)
+        name = self.action if self.method == "inl" else self.method
+        run_dir = self.run_dir or default_run_dir(self.robot, self.gait, name)
         minutes = self.minutes if self.iterations is None and self.minutes is not None else None
         if self.iterations is None and minutes is None:
             minutes = 3.0
-        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, record=not self.no_record)
+        trainer = Trainer(
+            cfg, PPOCfg(), run_dir, resume=self.resume, record=not self.no_record, method=self.method
+        )
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
-        print(f"training {self.robot} {self.gait} ({self.action}) with {self.num_envs} worlds → {run_dir}")
+        print(f"training {self.robot} {self.gait} ({name}) with {self.num_envs} worlds → {run_dir}")
         try:
             ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
         finally:
@@ -82,15 +93,18 @@ class Eval:
 
     run_dir: Path
     command: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes] = field(default_factory=EvalCommand)
-    """--vx --vy --yaw --period-scale --amplitude-scale --gait"""
+    """--vx --vy --yaw --period-scale --amplitude-scale --gait --terrain"""
     seconds: float = 20.0
     num_envs: int = 64
     json: bool = False
     """print one JSON object as the last line"""
 
     def __call__(self) -> None:
+        from ..core.terrain import get_terrain
         from ..policies.evaluate import evaluate
 
+        if self.command.terrain is not None:
+            get_terrain(self.command.terrain)
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
         res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs)
@@ -278,6 +292,37 @@ class ExportHtml:
         print(f"wrote {export_html(self.file, self.out, self.fps, self.max_seconds)}")
 
 
+@dataclass
+class Report:
+    """Write a report: `leglab report gaits` trains and compares INL and two IML baselines (reports/gaits/)."""
+
+    name: tyro.conf.Positional[Literal["gaits"]]
+    quick: bool = False
+    """a smoke-sized budget (1 seed, 40 iterations × 256 worlds) that finishes within 10 minutes on 2 cores"""
+    seeds: int | None = None
+    """seeds per method on trot (default 3; --quick 1)"""
+    out: Path = Path("reports/gaits")
+    runs: Path | None = None
+    """where the report's training runs live (default runs/report_gaits, or runs/report_gaits_quick)"""
+    iterations: int | None = None
+    """override the PPO iterations per run"""
+    num_envs: int | None = None
+    """override the worlds per run"""
+    gaits: tuple[str, ...] | None = None
+    """only these gaits (trot is always needed)"""
+    methods: tuple[str, ...] | None = None
+    """only these methods: inl, mimic, bc_curriculum"""
+
+    def __call__(self) -> None:
+        from .report import ReportPlan, command_line, run_report
+
+        plan = ReportPlan.make(
+            self.quick, self.seeds, self.iterations, self.num_envs, self.gaits, self.methods
+        )
+        runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
+        run_report(plan, self.out, runs, command_line(ARGV), self.quick)
+
+
 Commands = (
     Annotated[Train, tyro.conf.subcommand("train")]
     | Annotated[Eval, tyro.conf.subcommand("eval")]
@@ -287,11 +332,17 @@ Commands = (
     | Annotated[Replay, tyro.conf.subcommand("replay")]
     | Annotated[Render, tyro.conf.subcommand("render")]
     | Annotated[ExportHtml, tyro.conf.subcommand("export-html")]
+    | Annotated[Report, tyro.conf.subcommand("report")]
 )
+
+
+ARGV: list[str] = []
+"""the arguments of the running command (a report records the command that made it)"""
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    ARGV[:] = argv
     if not argv or argv[0].startswith("--") and argv[0] not in ("--help",):
         argv = ["serve", *argv]  # `leglab` alone is the live lab
     try:

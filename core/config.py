@@ -64,6 +64,8 @@ class RewardCfg:
         }
     )
     """reward term name (a function in core.rewards) → weight; each term is multiplied by the env dt"""
+    scale: float = 1.0
+    """strength of the extrinsic reward: the summed terms are multiplied by it (seed 001's curriculum)"""
     tracking_sigma: float = 0.25
     """σ² of the exponential tracking kernels [(m/s)²]"""
     air_time_target: float = 0.5
@@ -87,7 +89,9 @@ class EnvCfg:
     min_height: float = 0.12
     """terminate when the trunk falls below this height [m]"""
     friction: tuple[float, float] = (0.4, 1.25)
-    """per-world foot friction range (domain randomisation)"""
+    """per-world foot friction range (domain randomisation); a terrain with its own friction overrides it"""
+    terrain: str = "flat"
+    """ground (see leglab.core.terrain.TERRAINS)"""
     seed: int = 0
     """random seed for resets and commands"""
     nthread: int = 0
@@ -99,9 +103,11 @@ class EnvCfg:
     def validate(self) -> None:
         from ..robots import get_robot
         from .gaits import get_gait
+        from .terrain import get_terrain
 
         get_robot(self.robot)
         get_gait(self.gait)
+        get_terrain(self.terrain)
         if self.action.kind not in ACTIONS:
             raise ValueError(f"unknown action {self.action.kind!r}; valid actions: {', '.join(ACTIONS)}")
         if self.num_envs <= 0:

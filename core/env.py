@@ -19,6 +19,7 @@ from .commands import VelocityCommand
 from .config import EnvCfg
 from .rewards import get_term
 from .sim import BatchSim
+from .terrain import get_terrain
 
 
 def projected_gravity(quat: np.ndarray) -> np.ndarray:
@@ -33,13 +34,15 @@ class VelocityEnv(VecEnv):
         self.cfg = cfg
         self.device = device
         self.robot = get_robot(cfg.robot)
-        self.sim = BatchSim(self.robot, cfg.num_envs, cfg.decimation, cfg.nthread)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.terrain = get_terrain(cfg.terrain)
+        self.friction = self.rng.uniform(*cfg.friction, cfg.num_envs).astype(np.float32)
+        self._build_sim()
         self.num_envs = cfg.num_envs
         self.num_actions = self.robot.num_joints
         self.dt = self.sim.dt
         self.max_episode_length = int(round(cfg.episode_s / self.dt))
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
-        self.rng = np.random.default_rng(cfg.seed)
         self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.rng)
         self.gait_offsets, self.gait_duty = gaits.gait_tables()
 
@@ -58,13 +61,6 @@ class VelocityEnv(VecEnv):
             (n, get_term(n), w * self.dt) for n, w in cfg.rewards.weights.items() if w != 0.0
         ]
 
-        # domain randomisation: foot friction per world (feet have priority, so theirs is used)
-        foot_geoms = [mujoco_id(m, "geom", s) for s in self.robot.foot_geoms]
-        fr = self.sim.batch.expand("geom_friction")
-        self.friction = self.rng.uniform(*cfg.friction, self.num_envs).astype(np.float32)
-        for g in foot_geoms:
-            fr[:, g, 0] = self.friction
-
         n = self.num_envs
         self.clock = self.rng.random(n).astype(np.float32)
         self.u = np.zeros((n, 12), np.float32)
@@ -72,6 +68,8 @@ class VelocityEnv(VecEnv):
         self.last_feedback = np.zeros((n, 12), np.float32)
         self.last_dq = np.zeros((n, 12), np.float32)
         self.air_time = np.zeros((n, 4), np.float32)
+        self.heading_target = np.zeros(n, np.float32)
+        """world-frame heading the command asks for: the start heading plus the integrated yaw-rate command [rad]"""
         self.last_air_time = np.zeros((n, 4), np.float32)
         self.first_contact = np.zeros((n, 4), bool)
         self.episode_sums = {name: np.zeros(n, np.float32) for name, _, _ in self.reward_terms}
@@ -86,6 +84,27 @@ class VelocityEnv(VecEnv):
         self._obs = self._observations()
 
     # -- the gait clock and the feedforward --------------------------------------------------------
+    def _build_sim(self) -> None:
+        """(Re)build the batched physics on `self.terrain`; the model's layout never changes with the terrain."""
+        model = self.robot.load_model(self.terrain)
+        self.sim = BatchSim(self.robot, self.cfg.num_envs, self.cfg.decimation, self.cfg.nthread, model)
+        if self.terrain.friction is not None:
+            self.friction[:] = self.terrain.friction
+        # domain randomisation: foot friction per world (feet have priority, so theirs is used)
+        fr = self.sim.batch.expand("geom_friction")
+        for s in self.robot.foot_geoms:
+            fr[:, mujoco_id(model, "geom", s), 0] = self.friction
+        self.site_xpos = self.sim.batch.bind("site_xpos")
+        self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
+
+    def set_terrain(self, name: str) -> None:
+        """Move every world onto another terrain (a curriculum stage); all worlds restart."""
+        self.terrain = get_terrain(name)
+        self.cfg.terrain = name
+        self.friction = self.rng.uniform(*self.cfg.friction, self.num_envs).astype(np.float32)
+        self._build_sim()
+        self.reset_now(np.arange(self.num_envs))
+
     @property
     def period(self) -> np.ndarray:
         return self.cfg.action.period * self.command.period_scale
@@ -96,6 +115,8 @@ class VelocityEnv(VecEnv):
         self.duty = self.gait_duty[g]
         self.desired_contacts = gaits.desired_contact(self.phase, self.duty)
         amp = self.cfg.action.amplitude * self.command.amplitude_scale
+        self.lift = gaits.swing_lift(self.phase, self.duty, self.cfg.action.swing_lead) * amp[:, None]
+        """each foot's reference lift, as thigh flexion [rad] (the imitation reference reads it)"""
         self.a_ff = gaits.feedforward(
             self.phase, self.duty, amp, self.robot.swing_dirs, self.cfg.action.swing_lead
         )
@@ -127,7 +148,9 @@ class VelocityEnv(VecEnv):
 
         self.clock = np.mod(self.clock + self.dt / self.period, 1.0).astype(np.float32)
         self.command.tick(self.dt)
+        self.heading_target = self.heading_target + self.command.cmd[:, 2] * self.dt
         self.episode_length_buf += 1
+        self.last_a_ff = self.a_ff
         self.last_dq = self.dq
         self._read_state()
         self._compute_phase()
@@ -140,6 +163,7 @@ class VelocityEnv(VecEnv):
             self.last_rewards[name] = r
             self.episode_sums[name] += r
             reward += r
+        reward *= self.cfg.rewards.scale
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.cfg.min_height
@@ -178,7 +202,7 @@ class VelocityEnv(VecEnv):
         if k == 0:
             return
         qpos = np.tile(self.sim.qpos0, (k, 1))
-        qpos[:, 2] = self.robot.base_height + 0.03
+        qpos[:, 2] = self.robot.base_height + 0.03 + self.terrain.roughness_cm / 100.0
         yaw = self.rng.uniform(-np.pi, np.pi, k)
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
         qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, 12))
@@ -191,6 +215,7 @@ class VelocityEnv(VecEnv):
         self.last_feedback[ids] = 0.0
         self.u[ids] = 0.0
         self.air_time[ids] = 0.0
+        self.heading_target[ids] = yaw
 
     def reset_now(self, ids: np.ndarray) -> TensorDict:
         """Reset worlds `ids` outside a step (a user's Reset, an evaluation's start); return fresh observations."""
@@ -210,6 +235,9 @@ class VelocityEnv(VecEnv):
         self.up_z = -self.projected_gravity[:, 2]
         self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)
         self.base_ang_vel = s.sensordata[:, self.gyro_idx].astype(np.float32)
+        self.world_lin_vel = s.qvel[:, :3].astype(np.float32)
+        w, x, y, z = s.qpos[:, 3:7].T
+        self.yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)).astype(np.float32)
         self.torques = s.actuator_force.astype(np.float32)
         self.undesired_contacts = s.sensordata[:, self.undesired_idx] > 1.0
         contacts = s.sensordata[:, self.foot_idx] > 1.0

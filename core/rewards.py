@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from . import imitation
+
 if TYPE_CHECKING:
     from .env import VelocityEnv
 
@@ -79,6 +81,7 @@ TERMS = {
         gait_contact,
     )
 }
+TERMS.update(imitation.TERMS)
 
 
 def get_term(name: str):

@@ -47,6 +47,8 @@ class BatchSim:
         self.ctrl = self.batch.bind("ctrl")
         self.sensordata = self.batch.bind("sensordata")
         self.actuator_force = self.batch.bind("actuator_force")
+        self.xpos = self.batch.bind("xpos")
+        self.xmat = self.batch.bind("xmat")
         key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self.home_key = key
         self.qpos0 = self.model.key_qpos[key].copy() if key >= 0 else self.model.qpos0.copy()

@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 from tensordict import TensorDict
 
+from ..core.config import RewardCfg
 from ..core.env import VelocityEnv
+from ..core.rewards import get_term
 from .checkpoints import latest_checkpoint
 from .policy import Policy, load_policy, run_env_cfg
 
@@ -22,10 +24,17 @@ class EvalCommand:
     amplitude_scale: float = 1.0
     gait: str | None = None
     """None keeps the gait the policy was trained on"""
+    terrain: str | None = None
+    """ground to evaluate on (see leglab.core.terrain); None keeps the run's"""
 
 
 def fixed_command_env(
-    run_dir: Path, command: EvalCommand, num_envs: int, seconds: float, seed: int = 12345
+    run_dir: Path,
+    command: EvalCommand,
+    num_envs: int,
+    seconds: float,
+    seed: int = 12345,
+    checkpoint: Path | None = None,
 ) -> tuple[VelocityEnv, Policy, TensorDict]:
     """Fresh worlds of a run's task, all held at one command, its latest policy, and the first observations."""
     if seconds <= 0:
@@ -36,8 +45,11 @@ def fixed_command_env(
     cfg.episode_s = seconds + 1.0
     if command.gait is not None:
         cfg.gait = command.gait
+    if command.terrain is not None:
+        cfg.terrain = command.terrain
+    cfg.rewards.scale = 1.0  # a curriculum's reward strength is a training device, not part of the task
     env = VelocityEnv(cfg)
-    policy = load_policy(run_dir, env.get_observations(), env.num_actions)
+    policy = load_policy(run_dir, env.get_observations(), env.num_actions, checkpoint)
     c = command
     env.command.set_fixed(c.vx, c.vy, c.yaw, c.period_scale, c.amplitude_scale, c.gait)
     return env, policy, env.reset_now(np.arange(num_envs))
@@ -50,16 +62,18 @@ def evaluate(
     num_envs: int = 64,
     warmup_s: float = 1.0,
     seed: int = 12345,
+    checkpoint: Path | None = None,
 ) -> dict:
-    """Run the latest checkpoint; tracking is averaged over worlds still alive, after `warmup_s`."""
-    env, policy, obs = fixed_command_env(run_dir, command, num_envs, seconds, seed)
+    """Run the latest checkpoint (or `checkpoint`); tracking is averaged over worlds still alive, after `warmup_s`."""
+    env, policy, obs = fixed_command_env(run_dir, command, num_envs, seconds, seed, checkpoint)
     alive = np.ones(num_envs, bool)
     err = {"vx": [], "vy": [], "yaw": []}
-    vx_all, match = [], []
+    vx_all, match, reward, task_reward = [], [], [], []
+    task_terms = [(get_term(n), w * env.dt) for n, w in RewardCfg().weights.items() if w != 0.0]
     steps = int(round(seconds / env.dt))
     warm = int(round(warmup_s / env.dt))
     for t in range(steps):
-        obs, _, done, _ = env.step(policy(obs))
+        obs, rew, done, _ = env.step(policy(obs))
         # the env resets a fallen world before returning; its pre-reset state is in terminated
         alive &= ~env.terminated
         if t < warm or not alive.any():
@@ -71,6 +85,8 @@ def evaluate(
         err["yaw"].append(np.abs(w[a, 2] - c[a, 2]))
         vx_all.append(v[a, 0])
         match.append(np.all(env.contacts[a] == env.desired_contacts[a], axis=1))
+        reward.append(rew.numpy()[a])
+        task_reward.append(sum(fn(env)[a] * w for fn, w in task_terms))
 
     def mean(xs):
         return float(np.mean(np.concatenate(xs))) if xs else float("nan")
@@ -82,6 +98,9 @@ def evaluate(
         "vx_mean": mean(vx_all),
         "survival": float(alive.mean()),
         "contact_match": mean(match),
+        "reward_per_step": mean(reward),
+        "task_reward_per_step": mean(task_reward),
+        "terrain": env.cfg.terrain,
         "checkpoint": str(policy.checkpoint),
         "iteration": policy.iteration,
         "command": command.__dict__,

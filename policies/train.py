@@ -10,7 +10,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
@@ -20,6 +20,7 @@ from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from ..core.recorder import attach
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
+from .methods import Curriculum, CurriculumCfg, configure
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
 
@@ -68,14 +69,19 @@ class Trainer:
         quiet: bool = False,
         record: bool = True,
         num_shown: int = 16,
+        method: str = "inl",
+        curriculum: CurriculumCfg | None = None,
     ):
-        self.env_cfg, self.ppo, self.run_dir = env_cfg, ppo, Path(run_dir)
+        self.env_cfg, self.ppo, self.run_dir = configure(method, env_cfg), ppo, Path(run_dir)
+        self.method = method
         self.run_dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(env_cfg.seed)
         self.env = VelocityEnv(env_cfg)
         with contextlib.redirect_stdout(io.StringIO()):
             self.runner = LeglabRunner(self.env, ppo.to_rsl_rl(), log_dir=str(self.run_dir), device="cpu")
         self.quiet = quiet
+        # rsl_rl stores a git diff of the repository holding rsl_rl itself; for us that is the venv's, noise
+        self.runner.logger.git_status_repos = []
         self.listeners: list[Callable[[IterationStats], None]] = []
         self.resumed_from: Path | None = None
         if resume and list_checkpoints(self.run_dir):
@@ -88,8 +94,17 @@ class Trainer:
             while (self.run_dir / f"session.{n}.rrd").exists():
                 n += 1
             rrd.rename(self.run_dir / f"session.{n}.rrd")
-        config_text = json.dumps({"env": env_cfg.to_dict(), "ppo": ppo.to_dict()}, indent=2, default=str)
+        self.curriculum = None
+        if method == "bc_curriculum":
+            self.curriculum = Curriculum(curriculum or CurriculumCfg(), self.env, self.runner.alg)
+        config = {"env": env_cfg.to_dict(), "ppo": ppo.to_dict(), "method": method}
+        if self.curriculum is not None:
+            config["curriculum"] = asdict(self.curriculum.cfg)
+            config["curriculum"]["boundaries"] = self.curriculum.cfg.boundaries()
+        config_text = json.dumps(config, indent=2, default=str)
         (self.run_dir / "config.json").write_text(config_text)
+        if self.curriculum is not None:  # after config.json, which keeps the task's own ranges
+            self.curriculum.update(self.steps_done(self.runner.current_learning_iteration))
         self.stream, self.recorder = attach(
             self.env, num_shown, rrd if record else None, f"```json\n{config_text}\n```"
         )
@@ -98,7 +113,27 @@ class Trainer:
         self.stream.latent_source = lambda: self.latents.latest
         if self.recorder is not None:
             self.listeners.append(self._record_iteration)
+        self.listeners.append(self._write_progress)
         self._hook_logger()
+
+    def steps_done(self, iterations: int) -> int:
+        """Env steps after `iterations` completed iterations (resume-safe: counted from iteration numbers)."""
+        return iterations * self.ppo.num_steps_per_env * self.env.num_envs
+
+    def _write_progress(self, s: IterationStats) -> None:
+        """One row per iteration in progress.csv: what learning curves are drawn from."""
+        path = self.run_dir / "progress.csv"
+        new = not path.exists()
+        losses = s.extras.get("loss_dict", {})
+        with path.open("a") as f:
+            if new:
+                f.write("iteration,env_steps,mean_reward,mean_episode_length,steps_per_s,stage,bc_loss\n")
+            stage = self.curriculum.stage + 1 if self.curriculum is not None else 0
+            bc = losses.get("symmetry", float("nan")) if stage == 1 else float("nan")
+            f.write(
+                f"{s.iteration},{self.steps_done(s.iteration + 1)},{s.mean_reward:.6g},"
+                f"{s.mean_episode_length:.6g},{s.steps_per_s:.1f},{stage},{bc:.6g}\n"
+            )
 
     def _record_iteration(self, s: IterationStats) -> None:
         self.stream.iteration = s.iteration
@@ -126,11 +161,11 @@ class Trainer:
                     learn_time=learn_time,
                     **kw,
                 )
-            self._after_iteration(it, collect_time + learn_time, logger)
+            self._after_iteration(it, collect_time + learn_time, logger, kw.get("loss_dict") or {})
 
         logger.log = log
 
-    def _after_iteration(self, it: int, iter_time: float, logger) -> None:
+    def _after_iteration(self, it: int, iter_time: float, logger, loss_dict: dict) -> None:
         n = self.ppo.num_steps_per_env * self.env.num_envs
         self.total_steps += n
         elapsed = time.perf_counter() - self.t0
@@ -145,9 +180,12 @@ class Trainer:
         rew = statistics.mean(logger.rewbuffer) if logger.rewbuffer else float("nan")
         length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
         stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
+        stats.extras["loss_dict"] = loss_dict
         self.last_stats = stats
         for f in self.listeners:
             f(stats)
+        if self.curriculum is not None and self.curriculum.update(self.steps_done(it + 1)) and not self.quiet:
+            print(f"\ncurriculum: stage {self.curriculum.cfg.stages[self.curriculum.stage].name}", flush=True)
         if not self.quiet:
             left = (elapsed / max(frac, 1e-9)) - elapsed
             line = (

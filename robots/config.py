@@ -7,6 +7,8 @@ from pathlib import Path
 
 import mujoco
 
+from ..core.terrain import TerrainCfg, apply_terrain
+
 HERE = Path(__file__).parent
 
 
@@ -42,16 +44,20 @@ class RobotCfg:
     """nominal trunk height when standing [m]"""
     swing_dirs: tuple[float, float] = (1.0, -2.0)
     """feedforward lift direction for (thigh, calf) per unit amplitude; calf flexes twice the thigh"""
+    floor_geom: str = "floor"
+    """the ground geom a terrain replaces with its heightfield"""
     extra: dict = field(default_factory=dict)
 
     @property
     def num_joints(self) -> int:
         return len(self.joint_names)
 
-    def load_model(self) -> mujoco.MjModel:
-        """Compile the MJCF and write this config's PD gains and torque limits into it."""
+    def load_model(self, terrain: TerrainCfg | None = None) -> mujoco.MjModel:
+        """Compile the MJCF on `terrain` (default flat) and write this config's PD gains and torque limits into it."""
         try:
             spec = mujoco.MjSpec.from_file(str(self.mjcf))
+            if terrain is not None:
+                apply_terrain(spec, terrain, self.floor_geom)
             model = spec.compile()
         except Exception as e:  # mujoco raises ValueError with the parser's message
             raise ValueError(f"cannot load MJCF {self.mjcf}: {e}") from e

@@ -62,6 +62,12 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["train", "--action", "torque"], "valid actions: instruction, joint"),
         (["train", "--num-envs", "0"], "--num-envs must be positive"),
         (["train", "--minutes", "-1"], "--minutes must be positive"),
+        (["train", "--method", "dagger"], "valid methods: inl, mimic, bc_curriculum"),
+        (["train", "--terrain", "lava"], "valid terrains: flat, rock, moss, snow, sand"),
+        (["eval", "--run-dir", "runs/none", "--terrain", "lava"], "valid terrains"),
+        (["report", "gaits", "--gaits", "gallop"], "valid gaits: stand, step, trot"),
+        (["report", "gaits", "--methods", "dagger"], "valid methods: inl, mimic, bc_curriculum"),
+        (["report", "gaits", "--gaits", "pace"], "must include trot"),
     ],
 )
 def test_bad_train_arguments_name_the_valid_values(args, message, capsys):

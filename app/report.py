@@ -1,0 +1,331 @@
+"""`leglab report gaits`: instruction vs imitation learning, the gait set, motion adaption, test terrains.
+
+One command reproduces seed 000's comparison (INL learns faster than IML, and adapts its period and
+amplitude at run time) against two IML baselines, the mimic reward (seed 000) and seed 001's BC + PPO
+curriculum, then tests every policy on seed 001's four terrains. Each training run lives in its own folder
+under the runs directory and is marked done when finished, so an interrupted report resumes the runs it had
+not finished and never retrains a finished one. Evaluations are cached beside each run for the same reason.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..core.config import EnvCfg
+from ..core.gaits import get_gait
+from ..core.terrain import TERRAINS
+from ..policies.checkpoints import list_checkpoints
+from ..policies.evaluate import EvalCommand, evaluate
+from ..policies.methods import METHODS, CurriculumCfg, get_method
+from ..policies.ppo_cfg import PPOCfg
+
+GAITS = ("step", "trot", "pace", "bound", "pronk")
+"""the quadruped gait set of seed 000 (stand is not a gait to learn)"""
+PERIODS = (0.5, 0.88, 1.26, 1.4)
+AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
+"""seed 000's motion-adaption factors"""
+TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
+TARGET_VX_ERROR = 0.1
+SEED001_STEPS = 65e6
+
+
+@dataclass
+class ReportPlan:
+    seeds: int
+    """seeds per method on trot (the other gaits use seed 0 only)"""
+    iterations: int
+    """PPO iterations per run; env steps = iterations × 24 × num_envs"""
+    num_envs: int
+    save_interval: int
+    """iterations between checkpoints: the resolution of the vx-error learning curves"""
+    gaits: tuple[str, ...]
+    methods: tuple[str, ...]
+    curve_envs: int
+    """worlds per learning-curve evaluation"""
+    curve_seconds: float
+    eval_envs: int
+    """worlds per adaption and terrain evaluation"""
+    eval_seconds: float
+
+    @property
+    def steps_per_run(self) -> int:
+        return self.iterations * 24 * self.num_envs
+
+    @staticmethod
+    def make(
+        quick: bool,
+        seeds: int | None,
+        iterations: int | None,
+        num_envs: int | None,
+        gaits: tuple[str, ...] | None,
+        methods: tuple[str, ...] | None,
+    ) -> ReportPlan:
+        if quick:
+            plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 4.0, 16, 5.0)
+        else:
+            plan = ReportPlan(3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0)
+        if seeds is not None:
+            plan.seeds = seeds
+        if iterations is not None:
+            plan.iterations = iterations
+            plan.save_interval = max(1, min(plan.save_interval, iterations // 4))
+        if num_envs is not None:
+            plan.num_envs = num_envs
+        plan.gaits = tuple(get_gait(g).name for g in gaits) if gaits else plan.gaits
+        plan.methods = tuple(get_method(m) for m in methods) if methods else plan.methods
+        for name, v in (("seeds", plan.seeds), ("iterations", plan.iterations), ("num_envs", plan.num_envs)):
+            if v <= 0:
+                raise ValueError(f"--{name.replace('_', '-')} must be positive, got {v}")
+        if "trot" not in plan.gaits:
+            raise ValueError("the report compares methods on trot: --gaits must include trot")
+        return plan
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    method: str
+    gait: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}_{self.gait}_s{self.seed}"
+
+
+def target_command(gait: str) -> EvalCommand:
+    """The command a gait is judged under: 0.5 m/s forward, stepping in place at 0 m/s."""
+    return EvalCommand(vx=0.0 if gait == "step" else 0.5)
+
+
+def plan_runs(plan: ReportPlan) -> list[RunSpec]:
+    runs = [RunSpec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
+    runs += [RunSpec("inl", g, 0) for g in plan.gaits if g != "trot" and "inl" in plan.methods]
+    return runs
+
+
+def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
+    """Train one run to the plan's iteration budget, resuming a partial one; a finished run is left alone."""
+    from ..policies.train import Trainer
+
+    if (run_dir / "done.json").exists():
+        print(f"  {spec.name}: finished earlier, kept", flush=True)
+        return
+    cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
+    ppo = PPOCfg(save_interval=plan.save_interval)
+    curriculum = CurriculumCfg(scale=plan.steps_per_run / SEED001_STEPS)
+    resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
+    trainer = Trainer(
+        cfg, ppo, run_dir, resume=resume, quiet=True, record=False, method=spec.method, curriculum=curriculum
+    )
+    left = plan.iterations - trainer.runner.current_learning_iteration
+    if resume:
+        print(f"  {spec.name}: resuming at iteration {trainer.runner.current_learning_iteration}", flush=True)
+    t0 = time.perf_counter()
+    if left > 0:
+        trainer.listeners.append(lambda s: _progress(spec, s, plan))
+        trainer.run(iterations=left)
+    trainer.close()
+    wall = time.perf_counter() - t0
+    (run_dir / "done.json").write_text(json.dumps({"iterations": plan.iterations, "wall_s": wall}))
+    print(f"\r  {spec.name}: trained in {wall:.0f} s{' ' * 30}", flush=True)
+
+
+def _progress(spec: RunSpec, s, plan: ReportPlan) -> None:
+    if s.iteration % 10 == 0 or s.iteration + 1 >= plan.iterations:
+        end = "\r" if sys.stdout.isatty() else "\n"
+        print(
+            f"  {spec.name}: iteration {s.iteration + 1}/{plan.iterations}, reward {s.mean_reward:.2f}",
+            end=end,
+        )
+
+
+class EvalCache:
+    """Evaluations of one run, kept in its folder (evals.json), keyed by what was evaluated."""
+
+    def __init__(self, run_dir: Path):
+        self.path = run_dir / "evals.json"
+        try:
+            self.data = json.loads(self.path.read_text()) if self.path.exists() else {}
+        except json.JSONDecodeError:
+            self.data = {}  # a run interrupted mid-write: evaluate again
+
+    def get(self, key: str, fn) -> dict:
+        if key not in self.data:
+            self.data[key] = fn()
+            tmp = self.path.with_suffix(".tmp")
+            tmp.write_text(json.dumps(self.data))
+            tmp.replace(self.path)
+        return self.data[key]
+
+
+def learning_curve(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> list[dict]:
+    """vx error under the gait's target command at every checkpoint, against env steps."""
+    cache = EvalCache(run_dir)
+    steps_per_it = 24 * plan.num_envs
+    points = []
+    for ckpt in list_checkpoints(run_dir):
+        it = int(ckpt.stem.split("_")[1])
+        r = cache.get(
+            f"curve/{ckpt.name}",
+            lambda c=ckpt: evaluate(
+                run_dir, target_command(spec.gait), plan.curve_seconds, plan.curve_envs, checkpoint=c
+            ),
+        )
+        points.append({"iteration": it, "env_steps": (it + 1) * steps_per_it, **_brief(r)})
+    return points
+
+
+def _brief(r: dict) -> dict:
+    keys = ("vx_error", "survival", "contact_match", "reward_per_step", "task_reward_per_step")
+    return {k: (None if r[k] is None or not np.isfinite(r[k]) else round(float(r[k]), 4)) for k in keys}
+
+
+def steps_to_target(curve: list[dict]) -> int | None:
+    for p in curve:
+        if p["vx_error"] is not None and p["vx_error"] <= TARGET_VX_ERROR:
+            return p["env_steps"]
+    return None
+
+
+def read_progress(run_dir: Path) -> dict[str, np.ndarray]:
+    path = run_dir / "progress.csv"
+    if not path.exists():
+        return {}
+    rows = np.genfromtxt(path, delimiter=",", names=True)
+    rows = np.atleast_1d(rows)
+    # a resumed run repeats the iterations after its last checkpoint: keep the latest row of each
+    _, last = np.unique(rows["iteration"][::-1], return_index=True)
+    rows = rows[::-1][last]
+    return {k: rows[k] for k in rows.dtype.names}
+
+
+def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, quick: bool) -> dict:
+    from .report_plots import write_plots, write_readme
+
+    cores = os.cpu_count() or 1
+    specs = plan_runs(plan)
+    steps = plan.steps_per_run * len(specs)
+    # measured on 2 cores: ~12k env steps/s while training, so ~6k per core
+    minutes = steps / (6000 * cores) / 60 * 1.4
+    print(f"report gaits: {len(specs)} runs × {plan.iterations} iterations × {plan.num_envs} worlds → {out}")
+    print(
+        f"  {cores} CPU cores: about {minutes:.0f} min{'' if cores >= 4 else ' (few cores: slower, but it finishes)'}"
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    runs_root.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    for k, spec in enumerate(specs):
+        print(f"[{k + 1}/{len(specs)}] {spec.name}", flush=True)
+        train_run(spec, plan, runs_root / spec.name)
+
+    print("evaluating checkpoints (learning curves)", flush=True)
+    curves = {s.name: learning_curve(s, plan, runs_root / s.name) for s in specs}
+    progress = {s.name: read_progress(runs_root / s.name) for s in specs}
+
+    per_seed: dict[str, dict[str, list]] = {}
+    for s in specs:
+        per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(curves[s.name]))
+    summary_steps = {
+        m: {g: (None if None in v else float(np.mean(v))) for g, v in gs.items()}
+        for m, gs in per_seed.items()
+    }
+    comparison = compare(per_seed, plan)
+
+    print("evaluating gaits, motion adaption and terrains", flush=True)
+    policies = [s for s in specs if s.seed == 0]
+    gaits, adaption, terrain = {}, {}, {}
+    for s in policies:
+        run_dir = runs_root / s.name
+        cache = EvalCache(run_dir)
+        cmd = target_command(s.gait)
+
+        def ev(key: str, c: EvalCommand, rd=run_dir, cache=cache) -> dict:
+            return _brief(cache.get(key, lambda: evaluate(rd, c, plan.eval_seconds, plan.eval_envs)))
+
+        terrain[s.name] = {t: ev(f"terrain/{t}", _with(cmd, terrain=t)) for t in TEST_TERRAINS}
+        if s.method != "inl":
+            continue
+        gaits[s.gait] = terrain[s.name]["flat"]
+        table = {}
+        for f in PERIODS:
+            table[f"period×{f}"] = ev(f"period/{f}", _with(cmd, period_scale=f))
+        for f in AMPLITUDES:
+            table[f"amplitude×{f}"] = ev(f"amplitude/{f}", _with(cmd, amplitude_scale=f))
+        adaption[s.gait] = table
+
+    cur = CurriculumCfg(scale=plan.steps_per_run / SEED001_STEPS)
+    summary = {
+        "command": command_line,
+        "quick": quick,
+        "cores": cores,
+        "wall_s": round(time.perf_counter() - t0, 1),
+        "plan": asdict(plan) | {"steps_per_run": plan.steps_per_run},
+        "target": {"vx_error": TARGET_VX_ERROR, "vx": 0.5, "step_gait_vx": 0.0},
+        "steps_to_target": summary_steps,
+        "steps_to_target_per_seed": per_seed,
+        "inl_vs_iml": comparison,
+        "gaits": gaits,
+        "adaption": adaption,
+        "terrain": terrain,
+        "terrains": {
+            t: {"friction": TERRAINS[t].friction, "roughness_cm": TERRAINS[t].roughness_cm}
+            for t in TEST_TERRAINS
+        },
+        "curriculum": {
+            "seed_stage_steps": [s.steps for s in cur.stages],
+            "scale": cur.scale,
+            "stage_starts": cur.boundaries(),
+        },
+        "curves": curves,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_plots(summary, progress, out)
+    write_readme(summary, out)
+    print(f"wrote {out}/README.md, summary.json and plots in {summary['wall_s']:.0f} s")
+    return summary
+
+
+def _with(cmd: EvalCommand, **kw) -> EvalCommand:
+    return EvalCommand(**(cmd.__dict__ | kw))
+
+
+def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
+    """INL's env steps to target on trot vs the better IML baseline's; a baseline that never got there
+    counts as the full budget, which makes the ratio a lower bound."""
+    budget = plan.steps_per_run
+
+    def mean_steps(m: str) -> tuple[float | None, bool]:
+        v = per_seed.get(m, {}).get("trot")
+        if not v:
+            return None, False
+        return float(np.mean([budget if x is None else x for x in v])), None in v
+
+    inl, inl_censored = mean_steps("inl")
+    iml = {m: mean_steps(m) for m in ("mimic", "bc_curriculum") if m in per_seed}
+    if inl is None or not iml:
+        return {"ratio": None, "note": "needs inl and at least one IML method"}
+    if inl_censored:
+        return {"ratio": None, "note": "INL did not reach the target in every seed within the budget"}
+    best = min(iml, key=lambda m: iml[m][0])
+    ratio = iml[best][0] / inl
+    return {
+        "inl_steps": inl,
+        "best_iml": best,
+        "best_iml_steps": iml[best][0],
+        "ratio": round(ratio, 2),
+        "ratio_is_lower_bound": iml[best][1],
+        "target_ratio": 3.0,
+        "met": ratio >= 3.0,
+    }
+
+
+def command_line(argv: list[str]) -> str:
+    return "leglab " + shlex.join(argv)

@@ -1,0 +1,221 @@
+"""The gait report's figures (PNG, matplotlib) and its README with the tables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless: no display, no GUI toolkit
+import matplotlib.pyplot as plt
+import numpy as np
+
+LABELS = {
+    "inl": "INL (instruction)",
+    "mimic": "IML: mimic reward",
+    "bc_curriculum": "IML: BC + curriculum (seed 001)",
+}
+COLORS = {"inl": "tab:blue", "mimic": "tab:orange", "bc_curriculum": "tab:green"}
+
+
+def _band(ax, x, ys, method):
+    ys = np.array(ys, dtype=float)
+    mean, spread = np.nanmean(ys, axis=0), np.nanstd(ys, axis=0)
+    n = ys.shape[0]
+    ax.plot(x, mean, color=COLORS[method], label=f"{LABELS[method]} (n={n})")
+    ax.fill_between(x, mean - spread, mean + spread, color=COLORS[method], alpha=0.2)
+
+
+def learning_curves(summary: dict, progress: dict, path: Path) -> None:
+    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for m in summary["plan"]["methods"]:
+        names = [n for n in summary["curves"] if n.startswith(f"{m}_trot_s")]
+        rows = [progress[n] for n in names if progress.get(n)]
+        if rows:
+            k = min(len(r["env_steps"]) for r in rows)
+            _band(ax_r, rows[0]["env_steps"][:k], [r["mean_reward"][:k] for r in rows], m)
+        curves = [summary["curves"][n] for n in names if summary["curves"][n]]
+        if curves:
+            k = min(len(c) for c in curves)
+            x = [p["env_steps"] for p in curves[0][:k]]
+            ys = [[np.nan if p["vx_error"] is None else p["vx_error"] for p in c[:k]] for c in curves]
+            _band(ax_v, x, ys, m)
+    ax_v.axhline(summary["target"]["vx_error"], color="k", ls="--", lw=1, label="target 0.1 m/s")
+    ax_r.set(
+        xlabel="env steps", ylabel="mean episode reward (each method's own reward)", title="trot: reward"
+    )
+    ax_v.set(xlabel="env steps", ylabel="|vx − 0.5| [m/s]", title="trot: vx error at 0.5 m/s", ylim=(0, None))
+    for ax in (ax_r, ax_v):
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def adaption_heatmap(summary: dict, path: Path) -> None:
+    table = summary["adaption"]
+    gaits = list(table)
+    cols = list(next(iter(table.values()))) if table else []
+    fig, axes = plt.subplots(1, 2, figsize=(13, 1.2 + 0.6 * max(len(gaits), 1)))
+    for ax, key in zip(axes, ("survival", "contact_match"), strict=True):
+        data = (
+            np.array([[_num(table[g][c][key]) for c in cols] for g in gaits]) if gaits else np.zeros((0, 0))
+        )
+        ax.imshow(data, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto")
+        ax.set_xticks(range(len(cols)), cols, rotation=35, ha="right", fontsize=8)
+        ax.set_yticks(range(len(gaits)), gaits)
+        for i in range(data.shape[0]):
+            for j in range(data.shape[1]):
+                ax.text(
+                    j,
+                    i,
+                    "–" if np.isnan(data[i, j]) else f"{data[i, j]:.2f}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                )
+        ax.set_title(f"motion adaption: {key.replace('_', ' ')}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def terrain_bars(summary: dict, path: Path) -> None:
+    table = summary["terrain"]
+    policies = list(table)
+    terrains = list(summary["terrains"])
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    width = 0.8 / max(len(terrains), 1)
+    for ax, key, title in (
+        (axes[0], "task_reward_per_step", "velocity-task reward per step (the same terms for every policy)"),
+        (axes[1], "reward_per_step", "each policy's own training reward per step"),
+    ):
+        for j, t in enumerate(terrains):
+            vals = [_num(table[p][t][key]) for p in policies]
+            ax.bar(np.arange(len(policies)) + j * width, vals, width, label=t)
+        ax.set_xticks(
+            np.arange(len(policies)) + 0.4 - width / 2, policies, rotation=30, ha="right", fontsize=8
+        )
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_plots(summary: dict, progress: dict, out: Path) -> None:
+    learning_curves(summary, progress, out / "learning_curves.png")
+    adaption_heatmap(summary, out / "adaption.png")
+    terrain_bars(summary, out / "terrains.png")
+
+
+def _num(v) -> float:
+    return np.nan if v is None else float(v)
+
+
+def _fmt(v, digits: int = 3) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float) and abs(v) >= 1e4:
+        return f"{v / 1e6:.2f} M"
+    return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
+
+
+def write_readme(summary: dict, out: Path) -> None:
+    p, c = summary["plan"], summary["inl_vs_iml"]
+    lines = [
+        "# Gaits, motion adaption, INL vs IML (seeds 000 and 001)",
+        "",
+        f"Made by `{summary['command']}` on {summary['cores']} CPU cores in {summary['wall_s'] / 60:.1f} min"
+        + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else "."),
+        f"Each run: {p['iterations']} PPO iterations × {p['num_envs']} worlds = {p['steps_per_run'] / 1e6:.2f} M env steps;"
+        f" {p['seeds']} seed(s) per method on trot, seed 0 for the other gaits.",
+        "",
+        "## INL vs IML on trot",
+        "",
+        "Env steps until the policy's vx error at a 0.5 m/s command falls to ≤ 0.1 m/s (checkpoints evaluated"
+        f" every {p['save_interval']} iterations; – = not reached within the budget).",
+        "",
+        "| method | steps to target (mean) | per seed |",
+        "|---|---|---|",
+    ]
+    for m, gs in summary["steps_to_target_per_seed"].items():
+        if "trot" in gs:
+            per = ", ".join(_fmt(None if x is None else float(x)) for x in gs["trot"])
+            lines.append(f"| {m} | {_fmt(summary['steps_to_target'][m]['trot'])} | {per} |")
+    if c.get("note"):
+        lines += ["", f"Ratio: not measured, {c['note']}."]
+    if c.get("ratio") is not None:
+        bound = (
+            " (a lower bound: the baseline never reached the target, counted as the full budget)"
+            if c["ratio_is_lower_bound"]
+            else ""
+        )
+        verdict = "met" if c["met"] else "**not met**"
+        lines += [
+            "",
+            f"Ratio, better IML baseline ({c['best_iml']}) / INL: **{c['ratio']}×**{bound}. Target ≥ 3×: {verdict}.",
+        ]
+    lines += ["", "![learning curves](learning_curves.png)", "", "## The gait set (INL, seed 0)", ""]
+    lines += [
+        "Under the gait's target command (0.5 m/s; step at 0 m/s). Targets: contact match ≥ 0.8, survival ≥ 0.95.",
+        "",
+    ]
+    lines += [
+        "| gait | contact match | survival | vx error | steps to target | targets |",
+        "|---|---|---|---|---|---|",
+    ]
+    for g, r in summary["gaits"].items():
+        ok = (r["contact_match"] or 0) >= 0.8 and (r["survival"] or 0) >= 0.95
+        stt = summary["steps_to_target"].get("inl", {}).get(g)
+        lines.append(
+            f"| {g} | {_fmt(r['contact_match'])} | {_fmt(r['survival'])} | {_fmt(r['vx_error'])} | {_fmt(stt)} |"
+            + (" met |" if ok else " **short** |")
+        )
+    lines += ["", "## Motion adaption (seed 000's factors)", ""]
+    lines += [
+        "Survival / contact match / vx error; target: survival ≥ 0.9 at period ×0.88, ×1.26 and amplitude ×0.88.",
+        "",
+    ]
+    cols = list(next(iter(summary["adaption"].values()))) if summary["adaption"] else []
+    lines += ["| gait | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+    for g, row in summary["adaption"].items():
+        cells = [
+            f"{_fmt(row[k]['survival'], 2)} / {_fmt(row[k]['contact_match'], 2)} / {_fmt(row[k]['vx_error'], 2)}"
+            for k in cols
+        ]
+        lines.append(f"| {g} | " + " | ".join(cells) + " |")
+    lines += ["", "![motion adaption](adaption.png)", "", "## Test terrains (seed 001)", ""]
+    lines += ["| terrain | friction μ | roughness [cm] |", "|---|---|---|"]
+    for t, v in summary["terrains"].items():
+        lines.append(
+            f"| {t} | {'randomised 0.4–1.25' if v['friction'] is None else v['friction']} | {v['roughness_cm']} |"
+        )
+    lines += ["", "Velocity-task reward per step (survival) of each policy on each terrain:", ""]
+    terrains = list(summary["terrains"])
+    lines += ["| policy | " + " | ".join(terrains) + " |", "|---" * (len(terrains) + 1) + "|"]
+    for pol, row in summary["terrain"].items():
+        lines.append(
+            f"| {pol} | "
+            + " | ".join(
+                f"{_fmt(row[t]['task_reward_per_step'], 4)} ({_fmt(row[t]['survival'], 2)})" for t in terrains
+            )
+            + " |"
+        )
+    cur = summary["curriculum"]
+    lines += [
+        "",
+        "![terrains](terrains.png)",
+        "",
+        "## How the baselines are set up",
+        "",
+        "- INL: action q0 + a_ff(φ) + 0.3·tanh(u), the velocity-tracking rewards (seed 003 Table III + gait contact).",
+        "- Mimic: action q0 + 0.25·u, reward = seed 000's mimic kernels (joint position and velocity, feet, root pose, root velocity = the command).",
+        f"- BC + curriculum: action q0 + 0.25·u, seed 001's five terms; stages of {', '.join(f'{s / 1e6:.0f} M' for s in cur['seed_stage_steps'])}"
+        f" env steps scaled by {cur['scale']:.4f} (1/{1 / cur['scale']:.0f}) start at {', '.join(str(s) for s in cur['stage_starts'])}.",
+        "",
+        "`summary.json` holds every number above, with the learning curves (`curves`).",
+    ]
+    (out / "README.md").write_text("\n".join(lines) + "\n")

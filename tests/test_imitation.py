@@ -1,0 +1,139 @@
+import numpy as np
+import pytest
+import torch
+
+from leglab.core import imitation
+from leglab.core.config import EnvCfg
+from leglab.core.env import VelocityEnv
+from leglab.policies.bc import BehaviourCloning
+from leglab.policies.methods import CurriculumCfg, configure
+from leglab.policies.policy import build_actor
+from leglab.policies.ppo_cfg import PPOCfg
+
+
+@pytest.fixture
+def mimic_env():
+    return VelocityEnv(configure("mimic", EnvCfg(num_envs=8, seed=3)))
+
+
+def _pose_at_reference(env: VelocityEnv) -> None:
+    qpos = env.sim.qpos.copy()
+    qpos[:, 7:] = env.q0 + env.a_ff
+    env.sim.set_state(np.arange(env.num_envs), qpos, np.zeros_like(env.sim.qvel))
+    env._read_state()
+
+
+def test_mimic_pose_and_feet_terms_peak_on_the_reference(mimic_env):
+    env = mimic_env
+    env.clock[:] = np.linspace(0, 1, 8, endpoint=False)  # legs at every stage of swing and stance
+    env._compute_phase()
+    _pose_at_reference(env)
+    assert env.lift.max() > 0.1  # some feet are up
+    np.testing.assert_allclose(imitation.actual_feet(env), imitation.reference_feet(env), atol=2e-3)
+    assert imitation.mimic_joint_pos(env) == pytest.approx(np.ones(8), abs=1e-5)
+    assert imitation.mimic_end_effector(env).min() > 0.99
+    # off the reference, both fall
+    qpos = env.sim.qpos.copy()
+    qpos[:, 8::3] += 0.3
+    env.sim.set_state(np.arange(8), qpos, np.zeros_like(env.sim.qvel))
+    env._read_state()
+    assert imitation.mimic_joint_pos(env).max() < 0.5
+    assert imitation.mimic_end_effector(env).max() < 0.95
+
+
+def test_mimic_root_velocity_is_the_command(mimic_env):
+    env = mimic_env
+    env.cmd = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
+    env.base_lin_vel = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
+    env.base_ang_vel = np.zeros((8, 3), np.float32)
+    assert imitation.mimic_root_vel(env) == pytest.approx(np.ones(8))
+    env.base_lin_vel[:, 0] = 0.0
+    assert imitation.mimic_root_vel(env) == pytest.approx(np.exp(-2 * 0.25) * np.ones(8), rel=1e-5)
+
+
+def test_seed001_direction_terms():
+    env = VelocityEnv(configure("bc_curriculum", EnvCfg(num_envs=4, seed=0)))
+    env.heading_target = env.yaw.copy()
+    assert imitation.look_direction(env) == pytest.approx(np.ones(4), abs=1e-5)
+    env.heading_target = env.yaw + np.pi
+    assert imitation.look_direction(env) == pytest.approx(np.zeros(4), abs=1e-5)
+    env.heading_target = env.yaw.copy()
+    env.cmd = np.tile([0.5, 0.0, 0.0], (4, 1)).astype(np.float32)
+    c, s = np.cos(env.yaw), np.sin(env.yaw)
+    env.world_lin_vel = np.stack([c, s, 0 * c], axis=1).astype(np.float32) * 0.5  # walking straight ahead
+    assert imitation.walk_direction(env) == pytest.approx(np.ones(4), abs=1e-5)
+    env.world_lin_vel *= -1  # walking backwards
+    assert imitation.walk_direction(env) == pytest.approx(np.zeros(4), abs=1e-5)
+
+
+def test_demonstration_moves_only_the_thighs_as_a_cosine():
+    env = VelocityEnv(configure("bc_curriculum", EnvCfg(num_envs=6, seed=0)))
+    obs = env.get_observations()["actor"]
+    u = imitation.oscillator_demo(obs, amplitude=0.25, joint_scale=0.25)
+    cos = np.cos(2 * np.pi * env.phase)
+    np.testing.assert_allclose(u[:, 1::3].numpy(), cos, atol=1e-5)
+    assert torch.all(u[:, 0::3] == 0) and torch.all(u[:, 2::3] == 0)
+
+
+def test_bc_loss_falls_on_a_fixed_demonstration():
+    env = VelocityEnv(configure("bc_curriculum", EnvCfg(num_envs=64, seed=0)))
+    batches = []
+    for _ in range(8):  # a fixed set of observations across the gait cycle
+        obs, *_ = env.step(torch.randn(64, 12) * 0.3)
+        batches.append(obs.clone())
+    obs = torch.cat(batches)
+    torch.manual_seed(0)
+    actor = build_actor(obs, PPOCfg(), 12)
+    actor.update_normalization(obs)
+    bc = BehaviourCloning(lambda o: imitation.oscillator_demo(o, 0.25, 0.25), strength=0.5)
+    opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
+    first = bc.loss(actor, obs).item()
+    for _ in range(150):
+        loss = bc.loss(actor, obs)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert loss.item() < 0.2 * first
+
+
+def test_curriculum_boundaries_scale_the_seed_steps():
+    cfg = CurriculumCfg(scale=0.1)
+    assert cfg.boundaries() == [0, 1_000_000, 3_500_000]
+    assert [cfg.stage_at(s) for s in (0, 999_999, 1_000_000, 3_499_999, 3_500_000, 10**9)] == [
+        0,
+        0,
+        1,
+        1,
+        2,
+        2,
+    ]
+
+
+@pytest.mark.slow
+def test_curriculum_switches_stages_at_the_configured_steps(tmp_path):
+    from leglab.policies.train import Trainer
+
+    n = 32
+    per_it = 24 * n
+    # stage 2 after 2 iterations, stage 3 after 2 + 5 (the seed's 10 M : 25 M : 30 M)
+    cur = CurriculumCfg(scale=2 * per_it / 10e6)
+    assert cur.boundaries() == [0, 2 * per_it, 7 * per_it]
+    tr = Trainer(
+        EnvCfg(num_envs=n, seed=0),
+        PPOCfg(),
+        tmp_path,
+        quiet=True,
+        record=False,
+        method="bc_curriculum",
+        curriculum=cur,
+    )
+    assert tr.env.cfg.rewards.scale == 0.1 and tr.runner.alg.symmetry is tr.curriculum.bc
+    assert tr.env.cfg.action.kind == "joint" and np.all(tr.env.cmd[:, 0] == 0.5)
+    tr.run(iterations=9)
+    rows = np.genfromtxt(tmp_path / "progress.csv", delimiter=",", names=True)
+    assert list(rows["stage"].astype(int)) == [1, 1, 2, 2, 2, 2, 2, 3, 3]
+    assert np.all(np.isfinite(rows["bc_loss"][:2])) and np.all(np.isnan(rows["bc_loss"][2:]))
+    assert tr.curriculum.history == [(0, 0), (2 * per_it, 1), (7 * per_it, 2)]
+    assert tr.env.cfg.terrain == "rough" and tr.env.terrain.rough
+    assert tr.runner.alg.symmetry is None and tr.env.cfg.rewards.scale == 1.0
+    tr.close()
