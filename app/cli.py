@@ -130,10 +130,25 @@ class Bench:
     """also time training while the browser lab streams 16 worlds to a headless client"""
     record: bool = False
     """also time training while session.rrd records 16 worlds at every step"""
+    browser: bool = False
+    """only the page figures: frame rate and vx-slider latency in headless chromium, training alongside"""
     json: bool = False
 
     def __call__(self) -> None:
         from .bench import run_bench
+
+        if self.browser:
+            from .bench_browser import browser_bench
+
+            res = browser_bench(EnvCfg(robot=self.robot, num_envs=self.num_envs))
+            print(
+                f"page: {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "
+                f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
+                f"p95 {res['slider_p95_ms']:.0f} ms"
+            )
+            if self.json:
+                print(json.dumps(res))
+            return
 
         res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations, self.viewer, self.record)
         lim = res["limit_sps"]
@@ -312,12 +327,14 @@ class Report:
     """only these gaits (trot is always needed)"""
     methods: tuple[str, ...] | None = None
     """only these methods: inl, mimic, bc_curriculum"""
+    iml_factor: int = 1
+    """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
 
     def __call__(self) -> None:
         from .report import ReportPlan, command_line, run_report
 
         plan = ReportPlan.make(
-            self.quick, self.seeds, self.iterations, self.num_envs, self.gaits, self.methods
+            self.quick, self.seeds, self.iterations, self.num_envs, self.gaits, self.methods, self.iml_factor
         )
         runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
         run_report(plan, self.out, runs, command_line(ARGV), self.quick)

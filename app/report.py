@@ -54,10 +54,15 @@ class ReportPlan:
     eval_envs: int
     """worlds per adaption and terrain evaluation"""
     eval_seconds: float
+    iml_factor: int = 1
+    """the IML runs train this many times INL's iterations, so that a ratio up to it can be measured"""
 
     @property
     def steps_per_run(self) -> int:
         return self.iterations * 24 * self.num_envs
+
+    def iterations_of(self, method: str) -> int:
+        return self.iterations * (1 if method == "inl" else self.iml_factor)
 
     @staticmethod
     def make(
@@ -67,11 +72,15 @@ class ReportPlan:
         num_envs: int | None,
         gaits: tuple[str, ...] | None,
         methods: tuple[str, ...] | None,
+        iml_factor: int = 1,
     ) -> ReportPlan:
         if quick:
             plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 4.0, 16, 5.0)
         else:
             plan = ReportPlan(3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0)
+        plan.iml_factor = iml_factor
+        if iml_factor < 1:
+            raise ValueError(f"--iml-factor must be at least 1, got {iml_factor}")
         if seeds is not None:
             plan.seeds = seeds
         if iterations is not None:
@@ -94,10 +103,13 @@ class RunSpec:
     method: str
     gait: str
     seed: int
+    iterations: int
+    factor: int = 1
+    """its budget over the plan's INL budget (part of its name: a longer run is another run)"""
 
     @property
     def name(self) -> str:
-        return f"{self.method}_{self.gait}_s{self.seed}"
+        return f"{self.method}_{self.gait}_s{self.seed}" + (f"_x{self.factor}" if self.factor > 1 else "")
 
 
 def target_command(gait: str) -> EvalCommand:
@@ -106,8 +118,11 @@ def target_command(gait: str) -> EvalCommand:
 
 
 def plan_runs(plan: ReportPlan) -> list[RunSpec]:
-    runs = [RunSpec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
-    runs += [RunSpec("inl", g, 0) for g in plan.gaits if g != "trot" and "inl" in plan.methods]
+    def spec(m: str, g: str, s: int) -> RunSpec:
+        return RunSpec(m, g, s, plan.iterations_of(m), 1 if m == "inl" else plan.iml_factor)
+
+    runs = [spec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
+    runs += [spec("inl", g, 0) for g in plan.gaits if g != "trot" and "inl" in plan.methods]
     return runs
 
 
@@ -120,29 +135,29 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
         return
     cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
     ppo = PPOCfg(save_interval=plan.save_interval)
-    curriculum = CurriculumCfg(scale=plan.steps_per_run / SEED001_STEPS)
+    curriculum = CurriculumCfg(scale=spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
     trainer = Trainer(
         cfg, ppo, run_dir, resume=resume, quiet=True, record=False, method=spec.method, curriculum=curriculum
     )
-    left = plan.iterations - trainer.runner.current_learning_iteration
+    left = spec.iterations - trainer.runner.current_learning_iteration
     if resume:
         print(f"  {spec.name}: resuming at iteration {trainer.runner.current_learning_iteration}", flush=True)
     t0 = time.perf_counter()
     if left > 0:
-        trainer.listeners.append(lambda s: _progress(spec, s, plan))
+        trainer.listeners.append(lambda s: _progress(spec, s))
         trainer.run(iterations=left)
     trainer.close()
     wall = time.perf_counter() - t0
-    (run_dir / "done.json").write_text(json.dumps({"iterations": plan.iterations, "wall_s": wall}))
+    (run_dir / "done.json").write_text(json.dumps({"iterations": spec.iterations, "wall_s": wall}))
     print(f"\r  {spec.name}: trained in {wall:.0f} s{' ' * 30}", flush=True)
 
 
-def _progress(spec: RunSpec, s, plan: ReportPlan) -> None:
-    if s.iteration % 10 == 0 or s.iteration + 1 >= plan.iterations:
+def _progress(spec: RunSpec, s) -> None:
+    if s.iteration % 10 == 0 or s.iteration + 1 >= spec.iterations:
         end = "\r" if sys.stdout.isatty() else "\n"
         print(
-            f"  {spec.name}: iteration {s.iteration + 1}/{plan.iterations}, reward {s.mean_reward:.2f}",
+            f"  {spec.name}: iteration {s.iteration + 1}/{spec.iterations}, reward {s.mean_reward:.2f}",
             end=end,
         )
 
@@ -212,7 +227,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
     cores = os.cpu_count() or 1
     specs = plan_runs(plan)
-    steps = plan.steps_per_run * len(specs)
+    steps = sum(s.iterations for s in specs) * 24 * plan.num_envs
     # measured on 2 cores: ~12k env steps/s while training, so ~6k per core
     minutes = steps / (6000 * cores) / 60 * 1.4
     print(f"report gaits: {len(specs)} runs × {plan.iterations} iterations × {plan.num_envs} worlds → {out}")
@@ -261,7 +276,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
             table[f"amplitude×{f}"] = ev(f"amplitude/{f}", _with(cmd, amplitude_scale=f))
         adaption[s.gait] = table
 
-    cur = CurriculumCfg(scale=plan.steps_per_run / SEED001_STEPS)
+    cur = CurriculumCfg(scale=plan.iterations_of("bc_curriculum") * 24 * plan.num_envs / SEED001_STEPS)
     summary = {
         "command": command_line,
         "quick": quick,
@@ -300,12 +315,12 @@ def _with(cmd: EvalCommand, **kw) -> EvalCommand:
 def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
     """INL's env steps to target on trot vs the better IML baseline's; a baseline that never got there
     counts as the full budget, which makes the ratio a lower bound."""
-    budget = plan.steps_per_run
 
     def mean_steps(m: str) -> tuple[float | None, bool]:
         v = per_seed.get(m, {}).get("trot")
         if not v:
             return None, False
+        budget = plan.iterations_of(m) * 24 * plan.num_envs
         return float(np.mean([budget if x is None else x for x in v])), None in v
 
     inl, inl_censored = mean_steps("inl")

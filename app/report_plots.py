@@ -131,7 +131,12 @@ def write_readme(summary: dict, out: Path) -> None:
         f"Made by `{summary['command']}` on {summary['cores']} CPU cores in {summary['wall_s'] / 60:.1f} min"
         + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else "."),
         f"Each run: {p['iterations']} PPO iterations × {p['num_envs']} worlds = {p['steps_per_run'] / 1e6:.2f} M env steps;"
-        f" {p['seeds']} seed(s) per method on trot, seed 0 for the other gaits.",
+        f" {p['seeds']} seed(s) per method on trot, seed 0 for the other gaits."
+        + (
+            f" The IML baselines train {p['iml_factor']}× as long ({p['iml_factor'] * p['steps_per_run'] / 1e6:.2f} M env steps)."
+            if p.get("iml_factor", 1) > 1
+            else ""
+        ),
         "",
         "## INL vs IML on trot",
         "",

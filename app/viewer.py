@@ -18,6 +18,7 @@ import viser
 from mjviser import ViserMujocoScene
 
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
+from ..core.playout import PlayoutBuffer
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
 
@@ -75,7 +76,9 @@ class Viewer:
         if lab is not None:
             model, robot = lab.env.sim.model, lab.env.robot
             k = len(lab.stream.worlds)
-            self.sink = lab.stream.add_sink(self.mailbox, rate=rate)
+            # every step goes to the play-out buffer, which evens out the PPO update's gap
+            self.buffer = PlayoutBuffer()
+            self.sink = lab.stream.add_sink(lambda f: self.buffer.push(f, time.perf_counter()))
             self.reward_names = [n for n, _, _ in lab.env.reward_terms]
             self.replay = None
         else:
@@ -279,9 +282,11 @@ class Viewer:
         period = 1.0 / self.rate
         slow_every = max(int(self.rate / 10), 1)  # plots and panels at 10 Hz
         tick = 0
+        last = time.perf_counter()
         while not self._stop.is_set():
             t0 = time.perf_counter()
-            frame = self.mailbox.take()
+            frame = self.mailbox.take() if self.lab is None else self.buffer.sample(t0 - last)
+            last = t0
             if frame is not None:
                 try:
                     self.show(frame, plots=tick % slow_every == 0)

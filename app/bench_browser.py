@@ -1,0 +1,97 @@
+"""`leglab bench --browser`: the live lab's page figures, measured in Debian's headless chromium.
+
+The lab trains (the default task) and streams 16 worlds while a real page with software WebGL is open:
+- `page_fps`: requestAnimationFrame callbacks per second over a few seconds;
+- `slider_p50_ms`, `slider_p95_ms`: from typing a new `vx` into the page to the sim's command array
+  holding it (polled in this process);
+- `viewer_fps`: scene updates per second the server sent meanwhile.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..core.config import EnvCfg
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--no-first-run",
+]
+FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
+    function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f);
+                   else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
+
+
+def _vx_box(page):
+    for lab in page.locator("label", has_text="vx").all():
+        if lab.inner_text().strip() == "vx":
+            row = lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
+            return row.locator("input:not([type=checkbox])").last
+    raise RuntimeError("the page has no `vx` control")
+
+
+def browser_bench(cfg: EnvCfg, shown: int = 16, seconds: float = 5.0, changes: int = 20) -> dict:
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError as e:
+        raise RuntimeError("bench --browser needs playwright (pip install playwright)") from e
+    if not os.path.exists(CHROMIUM):
+        raise RuntimeError(f"bench --browser needs Debian's chromium at {CHROMIUM} (apt install chromium)")
+    from .lab import Lab
+    from .viewer import Viewer
+
+    with tempfile.TemporaryDirectory() as d, sync_playwright() as p:
+        lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        viewer = Viewer(lab, port=port)
+        lab.start()
+        viewer.start()
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        try:
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.goto(viewer.url)
+            page.wait_for_selector("canvas", timeout=120_000)
+            page.get_by_text("vx actual").wait_for(timeout=120_000)
+            time.sleep(2.0)  # past the first frames and the first PPO iteration
+            f0, t0 = viewer.frames_shown, time.perf_counter()
+            page_fps = float(page.evaluate(FPS_JS, int(seconds * 1000)))
+            viewer_fps = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
+            box, world = _vx_box(page), int(lab.stream.worlds[0])
+            rng = np.random.default_rng(0)
+            latencies = []
+            for v in np.round(rng.uniform(-0.9, 0.9, changes), 2):
+                box.fill(str(v))
+                t1 = time.perf_counter()
+                box.press("Enter")
+                while abs(float(lab.env.command.cmd[world, 0]) - v) > 1e-3:
+                    if time.perf_counter() - t1 > 10:
+                        raise RuntimeError(f"vx={v} never reached the sim")
+                    time.sleep(0.0005)
+                latencies.append(time.perf_counter() - t1)
+                time.sleep(0.1)
+        finally:
+            browser.close()
+            viewer.stop()
+            lab.shutdown()
+    ms = 1e3 * np.array(latencies)
+    return {
+        "shown": shown,
+        "num_envs": cfg.num_envs,
+        "page_fps": page_fps,
+        "viewer_fps": viewer_fps,
+        "slider_p50_ms": float(np.percentile(ms, 50)),
+        "slider_p95_ms": float(np.percentile(ms, 95)),
+        "slider_changes": changes,
+    }
