@@ -40,7 +40,15 @@ def _vx_box(page):
     raise RuntimeError("the page has no `vx` control")
 
 
-def browser_bench(cfg: EnvCfg, shown: int = 16, seconds: float = 5.0, changes: int = 20) -> dict:
+def browser_bench(
+    cfg: EnvCfg,
+    shown: int = 16,
+    seconds: float = 5.0,
+    changes: int = 20,
+    run_dir: Path | None = None,
+    fixed_dpr: float | None = None,
+) -> dict:
+    """Page figures while the lab trains `cfg`, or while it plays `run_dir` (only the shown worlds simulated)."""
     try:
         from playwright.sync_api import sync_playwright
     except ImportError as e:
@@ -51,7 +59,10 @@ def browser_bench(cfg: EnvCfg, shown: int = 16, seconds: float = 5.0, changes: i
     from .viewer import Viewer
 
     with tempfile.TemporaryDirectory() as d, sync_playwright() as p:
-        lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
+        if run_dir is not None:
+            lab = Lab(Path(run_dir).parent, run_dir=Path(run_dir), num_shown=shown, record=False)
+        else:
+            lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         with socket.socket() as s:
             s.bind(("127.0.0.1", 0))
             port = s.getsockname()[1]
@@ -61,7 +72,8 @@ def browser_bench(cfg: EnvCfg, shown: int = 16, seconds: float = 5.0, changes: i
         browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(viewer.url)
+            # viser's own render-scale option: ?fixedDpr=0.5 draws the 3D view at half resolution
+            page.goto(viewer.url + (f"/?fixedDpr={fixed_dpr}" if fixed_dpr else ""))
             page.wait_for_selector("canvas", timeout=120_000)
             page.get_by_text("vx actual").wait_for(timeout=120_000)
             time.sleep(2.0)  # past the first frames and the first PPO iteration
@@ -87,6 +99,8 @@ def browser_bench(cfg: EnvCfg, shown: int = 16, seconds: float = 5.0, changes: i
             lab.shutdown()
     ms = 1e3 * np.array(latencies)
     return {
+        "mode": "play" if run_dir is not None else "train",
+        "fixed_dpr": fixed_dpr,
         "shown": shown,
         "num_envs": cfg.num_envs,
         "page_fps": page_fps,

@@ -132,6 +132,10 @@ class Bench:
     """also time training while session.rrd records 16 worlds at every step"""
     browser: bool = False
     """only the page figures: frame rate and vx-slider latency in headless chromium, training alongside"""
+    run_dir: Path | None = None
+    """with --browser: play this run instead of training"""
+    fixed_dpr: float | None = None
+    """with --browser: open the page as URL/?fixedDpr=X (viser's render scale; 0.5 = half resolution)"""
     json: bool = False
 
     def __call__(self) -> None:
@@ -140,9 +144,13 @@ class Bench:
         if self.browser:
             from .bench_browser import browser_bench
 
-            res = browser_bench(EnvCfg(robot=self.robot, num_envs=self.num_envs))
+            res = browser_bench(
+                EnvCfg(robot=self.robot, num_envs=self.num_envs),
+                run_dir=self.run_dir,
+                fixed_dpr=self.fixed_dpr,
+            )
             print(
-                f"page: {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "
+                f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "
                 f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
                 f"p95 {res['slider_p95_ms']:.0f} ms"
             )

@@ -35,6 +35,7 @@ COLORS = (
     "#9a6324",
 )
 NUM_LATENT = 6
+MAX_POINTS = 100
 
 
 def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
@@ -54,7 +55,7 @@ class Plots:
         self.reward_names = list(reward_names)
         z = (np.zeros(2),)
         self.charts: dict[str, viser.GuiUplotHandle] = {}
-        with gui.add_folder("Plots"):
+        with gui.add_folder("Plots", expand_by_default=False):
             self.charts["rewards"] = gui.add_uplot(
                 z * (1 + len(self.reward_names)),
                 _series(self.reward_names),
@@ -79,6 +80,8 @@ class Plots:
 
     def update(self, history: deque[Frame], k: int) -> None:
         frames = list(history)
+        # at most MAX_POINTS per series: a software-rendered page redraws every chart on each update
+        frames = frames[:: max(1, int(np.ceil(len(frames) / MAX_POINTS)))]
         if len(frames) < 2:
             return
         t = np.array([f.t for f in frames])

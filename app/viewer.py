@@ -13,12 +13,14 @@ import warnings
 from collections import deque
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
 from ..core.playout import PlayoutBuffer
+from ..robots import RobotCfg
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
 
@@ -26,9 +28,28 @@ from .panels import Plots, TrainingPanel, TsnePanel
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
 
 MAX_TRAIL_STEP = 0.5
-"""longest trail segment drawn [m]; at 10 Hz a walking robot moves well under this"""
+"""longest trail segment drawn [m]; at the panel rate a walking robot moves well under this"""
+PANEL_HZ = 5.0
+"""rate of the trails, paths, plots and panels: each redraw costs a software-WebGL page (measured: 16
+robots at 30 Hz, 9 fps without plots and trails, 3 fps with plots at 10 Hz)"""
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
+
+
+def display_model(robot: RobotCfg) -> mujoco.MjModel:
+    """The robot as the page draws it: the same bodies and joints, capsules as cylinders, sites hidden.
+
+    mjviser tessellates a capsule into 4096 triangles and draws group-0 sites even when transparent: the
+    16-robot scene was 330k triangles (290k of them invisible sensor sites) and rendered at ~2 fps in
+    chromium's software WebGL (measured). A 128-triangle cylinder looks nearly the same as the capsule.
+    """
+    spec = mujoco.MjSpec.from_file(str(robot.mjcf))
+    for g in spec.geoms:
+        if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    for site in spec.sites:
+        site.group = 5  # a group mjviser hides by default; the sites stay for the trails' kinematics
+    return spec.compile()
 
 
 def check_port(host: str, port: int) -> None:
@@ -74,7 +95,7 @@ class Viewer:
         self.url = f"http://{host}:{self.server.get_port()}"
         self.mailbox = LatestFrame()
         if lab is not None:
-            model, robot = lab.env.sim.model, lab.env.robot
+            robot = lab.env.robot
             k = len(lab.stream.worlds)
             # every step goes to the play-out buffer, which evens out the PPO update's gap
             self.buffer = PlayoutBuffer()
@@ -86,11 +107,11 @@ class Viewer:
             from .replay import Replay
 
             robot = get_robot(replay[0])
-            model = robot.load_model()
             k = replay[1][0].qpos.shape[0]
             self.reward_names = list(replay[1][0].rewards)
             self.replay = Replay(replay[1], self.mailbox)
         self.num_shown = k
+        model = display_model(robot)
         self.scene = ViserMujocoScene(self.server, model, k)
         # shadows and the environment map cost a software-WebGL page (measured 0.8 → 26 fps, 16 robots)
         self.server.scene.configure_default_lights(True, cast_shadow=False)
@@ -99,8 +120,8 @@ class Viewer:
         self.offsets = display_offsets(k)
         self.kin = Kinematics(model, robot.foot_sites, self.offsets)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
-        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * 10))
-        self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * 10))
+        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
+        self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
         """frames at the trail rate, for the commanded-vs-actual path"""
         self.clients: dict[int, ClientState] = {}
         self.clients_lock = threading.Lock()
@@ -108,7 +129,7 @@ class Viewer:
         self.errors = 0
         self.last_error = ""
         self.trail_handle = self.server.scene.add_line_segments(
-            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=0.006
+            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=1.5, thickness_units="screen"
         )
         self.tsne = TsnePanel(lab.tsne) if lab is not None else None
         if lab is not None and lab.recorder is not None:  # t-SNE snapshots go into the recording too
@@ -280,11 +301,13 @@ class Viewer:
 
     def _loop(self) -> None:
         period = 1.0 / self.rate
-        slow_every = max(int(self.rate / 10), 1)  # plots and panels at 10 Hz
+        slow_every = max(int(self.rate / PANEL_HZ), 1)
         tick = 0
-        last = time.perf_counter()
+        last = next_tick = time.perf_counter()
         while not self._stop.is_set():
             t0 = time.perf_counter()
+            # ticks on a fixed schedule, so the average rate is `rate` whatever each tick costs
+            next_tick = max(next_tick + period, t0 - period)
             frame = self.mailbox.take() if self.lab is None else self.buffer.sample(t0 - last)
             last = t0
             if frame is not None:
@@ -295,19 +318,19 @@ class Viewer:
                     self.last_error = repr(e)
                 tick += 1
             if self.lab is None:
-                self._stop.wait(max(period - (time.perf_counter() - t0), 0.001))
+                self._stop.wait(max(next_tick - time.perf_counter(), 0.001))
                 continue
             self.tsne.tick(t0)
             while not self.lab.notices.empty():
                 title, body = self.lab.notices.get()
                 for st in list(self.clients.values()):
                     st.client.add_notification(title, body, color="red")
-            self._stop.wait(max(period - (time.perf_counter() - t0), 0.001))
+            self._stop.wait(max(next_tick - time.perf_counter(), 0.001))
 
     def show(self, frame: Frame, plots: bool = True) -> None:
         xpos, xmat, _, feet = self.kin(frame.qpos)
         self.history.append(frame)
-        if plots:  # trails and paths at the plots' rate (10 Hz): resending them every frame stalls the page
+        if plots:  # trails and paths at the panel rate: resending them every frame stalls the page
             self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet
             self.poses.append(frame)
         with self.server.atomic():
@@ -381,8 +404,12 @@ class Viewer:
         seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
         if st.path_handle is None:
             st.path_handle = (
-                st.client.scene.add_line_segments("/commanded", seg, (255, 140, 0), thickness=0.012),
-                st.client.scene.add_line_segments("/actual", seg_a, (40, 220, 120), thickness=0.012),
+                st.client.scene.add_line_segments(
+                    "/commanded", seg, (255, 140, 0), thickness=3.0, thickness_units="screen"
+                ),
+                st.client.scene.add_line_segments(
+                    "/actual", seg_a, (40, 220, 120), thickness=3.0, thickness_units="screen"
+                ),
             )
         else:
             st.path_handle[0].points = seg
