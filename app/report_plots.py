@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +21,9 @@ COLORS = {"inl": "tab:blue", "mimic": "tab:orange", "bc_curriculum": "tab:green"
 
 def _band(ax, x, ys, method):
     ys = np.array(ys, dtype=float)
-    mean, spread = np.nanmean(ys, axis=0), np.nanstd(ys, axis=0)
+    with warnings.catch_warnings():  # a column with no finite value (no episode ended yet) is drawn as a gap
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean, spread = np.nanmean(ys, axis=0), np.nanstd(ys, axis=0)
     n = ys.shape[0]
     ax.plot(x, mean, color=COLORS[method], label=f"{LABELS[method]} (n={n})")
     ax.fill_between(x, mean - spread, mean + spread, color=COLORS[method], alpha=0.2)
