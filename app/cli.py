@@ -28,8 +28,8 @@ class Train:
     action: str = "instruction"
     """instruction (feedforward + bounded feedback) or joint (baseline)"""
     method: str = "inl"
-    """inl (instruction learning), mimic (imitation with a mimic reward) or bc_curriculum (seed 001);
-    the imitation methods use the joint action"""
+    """inl (instruction learning), mimic (imitation with a mimic reward), bc_curriculum (seed 001), or
+    inl_fixed_start (INL under seed 001's fixed-command first stage); the imitation methods use the joint action"""
     terrain: str = "flat"
     """flat, rock, moss, snow, sand or rough"""
     num_envs: int = 512
@@ -334,7 +334,7 @@ class Report:
     gaits: tuple[str, ...] | None = None
     """only these gaits (trot is always needed)"""
     methods: tuple[str, ...] | None = None
-    """only these methods: inl, mimic, bc_curriculum"""
+    """only these methods: inl, mimic, bc_curriculum, inl_fixed_start"""
     iml_factor: int = 1
     """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
 

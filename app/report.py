@@ -24,7 +24,7 @@ from ..core.gaits import get_gait
 from ..core.terrain import TERRAINS
 from ..policies.checkpoints import list_checkpoints
 from ..policies.evaluate import EvalCommand, evaluate
-from ..policies.methods import METHODS, CurriculumCfg, get_method
+from ..policies.methods import IML_METHODS, METHODS, CurriculumCfg, curriculum_for, get_method
 from ..policies.ppo_cfg import PPOCfg
 
 GAITS = ("step", "trot", "pace", "bound", "pronk")
@@ -62,7 +62,7 @@ class ReportPlan:
         return self.iterations * 24 * self.num_envs
 
     def iterations_of(self, method: str) -> int:
-        return self.iterations * (1 if method == "inl" else self.iml_factor)
+        return self.iterations * (self.iml_factor if method in IML_METHODS else 1)
 
     @staticmethod
     def make(
@@ -119,7 +119,7 @@ def target_command(gait: str) -> EvalCommand:
 
 def plan_runs(plan: ReportPlan) -> list[RunSpec]:
     def spec(m: str, g: str, s: int) -> RunSpec:
-        return RunSpec(m, g, s, plan.iterations_of(m), 1 if m == "inl" else plan.iml_factor)
+        return RunSpec(m, g, s, plan.iterations_of(m), plan.iml_factor if m in IML_METHODS else 1)
 
     runs = [spec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
     runs += [spec("inl", g, 0) for g in plan.gaits if g != "trot" and "inl" in plan.methods]
@@ -135,7 +135,7 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
         return
     cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
     ppo = PPOCfg(save_interval=plan.save_interval)
-    curriculum = CurriculumCfg(scale=spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
+    curriculum = curriculum_for(spec.method, spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
     trainer = Trainer(
         cfg, ppo, run_dir, resume=resume, quiet=True, record=False, method=spec.method, curriculum=curriculum
@@ -282,6 +282,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "quick": quick,
         "cores": cores,
         "wall_s": round(time.perf_counter() - t0, 1),
+        "train_wall_s": round(sum(_done(runs_root / sp.name).get("wall_s", 0.0) for sp in specs), 1),
         "plan": asdict(plan) | {"steps_per_run": plan.steps_per_run},
         "target": {"vx_error": TARGET_VX_ERROR, "vx": 0.5, "step_gait_vx": 0.0},
         "steps_to_target": summary_steps,
@@ -308,6 +309,13 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     return summary
 
 
+def _done(run_dir: Path) -> dict:
+    try:
+        return json.loads((run_dir / "done.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+
+
 def _with(cmd: EvalCommand, **kw) -> EvalCommand:
     return EvalCommand(**(cmd.__dict__ | kw))
 
@@ -324,7 +332,7 @@ def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
         return float(np.mean([budget if x is None else x for x in v])), None in v
 
     inl, inl_censored = mean_steps("inl")
-    iml = {m: mean_steps(m) for m in ("mimic", "bc_curriculum") if m in per_seed}
+    iml = {m: mean_steps(m) for m in IML_METHODS if m in per_seed}
     if inl is None or not iml:
         return {"ratio": None, "note": "needs inl and at least one IML method"}
     if inl_censored:
@@ -339,6 +347,18 @@ def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
         "ratio_is_lower_bound": iml[best][1],
         "target_ratio": 3.0,
         "met": ratio >= 3.0,
+    } | _fixed_start(mean_steps("inl_fixed_start"), iml[best][0])
+
+
+def _fixed_start(fixed: tuple[float | None, bool], best_iml: float) -> dict:
+    """INL under seed 001's fixed-command start: the same comparison with the command schedule held equal."""
+    steps, censored = fixed
+    if steps is None:
+        return {}
+    return {
+        "inl_fixed_start_steps": steps,
+        "ratio_vs_inl_fixed_start": round(best_iml / steps, 2),
+        "inl_fixed_start_reached_every_seed": not censored,
     }
 
 

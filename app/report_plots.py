@@ -15,8 +15,14 @@ LABELS = {
     "inl": "INL (instruction)",
     "mimic": "IML: mimic reward",
     "bc_curriculum": "IML: BC + curriculum (seed 001)",
+    "inl_fixed_start": "INL, seed 001's fixed-command start",
 }
-COLORS = {"inl": "tab:blue", "mimic": "tab:orange", "bc_curriculum": "tab:green"}
+COLORS = {
+    "inl": "tab:blue",
+    "mimic": "tab:orange",
+    "bc_curriculum": "tab:green",
+    "inl_fixed_start": "tab:purple",
+}
 
 
 def _band(ax, x, ys, method):
@@ -132,7 +138,13 @@ def write_readme(summary: dict, out: Path) -> None:
         "# Gaits, motion adaption, INL vs IML (seeds 000 and 001)",
         "",
         f"Made by `{summary['command']}` on {summary['cores']} CPU cores in {summary['wall_s'] / 60:.1f} min"
-        + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else "."),
+        + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else ".")
+        + (
+            f" Training took {summary['train_wall_s'] / 60:.1f} min in all, summed over the runs"
+            " (runs finished by an earlier invocation are reused, not retrained)."
+            if "train_wall_s" in summary
+            else ""
+        ),
         f"Each run: {p['iterations']} PPO iterations × {p['num_envs']} worlds = {p['steps_per_run'] / 1e6:.2f} M env steps;"
         f" {p['seeds']} seed(s) per method on trot, seed 0 for the other gaits."
         + (
@@ -166,6 +178,17 @@ def write_readme(summary: dict, out: Path) -> None:
             "",
             f"Ratio, better IML baseline ({c['best_iml']}) / INL: **{c['ratio']}×**{bound}. Target ≥ 3×: {verdict}.",
         ]
+        if "ratio_vs_inl_fixed_start" in c:
+            reached = (
+                ""
+                if c["inl_fixed_start_reached_every_seed"]
+                else " (a seed that never got there counts as the full budget)"
+            )
+            lines += [
+                "",
+                f"Control: INL under seed 001's fixed-command start needed {_fmt(c['inl_fixed_start_steps'])} steps (mean)"
+                f"{reached}; the better IML baseline / this INL: **{c['ratio_vs_inl_fixed_start']}×**.",
+            ]
     lines += ["", "![learning curves](learning_curves.png)", "", "## The gait set (INL, seed 0)", ""]
     lines += [
         "Under the gait's target command (0.5 m/s; step at 0 m/s). Targets: contact match ≥ 0.8, survival ≥ 0.95.",

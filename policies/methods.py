@@ -3,7 +3,9 @@
 - `inl`: the instruction action q0 + a_ff(φ) + k_b·tanh(u) on the velocity-tracking rewards (seed 000);
 - `mimic`: a joint action q0 + s·u rewarded only for tracking the same oscillator (seed 000's IML);
 - `bc_curriculum`: a joint action, seed 001's rewards, and its 3-stage curriculum with behaviour cloning
-  of a thigh-only harmonic oscillator in stage 1.
+  of a thigh-only harmonic oscillator in stage 1;
+- `inl_fixed_start`: INL with seed 001's first-stage command schedule (0.5 m/s fixed for as many steps as
+  its stage 1, then the whole command distribution): a control that separates the method from the schedule.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from ..core import imitation
 from ..core.config import CommandCfg, EnvCfg
 from .bc import BehaviourCloning, install
 
-METHODS = ("inl", "mimic", "bc_curriculum")
+METHODS = ("inl", "mimic", "bc_curriculum", "inl_fixed_start")
+IML_METHODS = ("mimic", "bc_curriculum")
 
 
 def get_method(name: str) -> str:
@@ -50,11 +53,23 @@ class Stage:
     terrain: str
 
 
-def _seed001_stages() -> list[Stage]:
+def _fixed_command() -> CommandCfg:
     fixed = CommandCfg(
         vx=(0.5, 0.5), vy=(0.0, 0.0), yaw=(0.0, 0.0), period_scale=(1.0, 1.0), amplitude_scale=(1.0, 1.0)
     )
     fixed.standing_fraction = 0.0
+    return fixed
+
+
+def _fixed_start_stages() -> list[Stage]:
+    return [
+        Stage("1: fixed command", 10e6, 0.0, 1.0, _fixed_command(), "flat"),
+        Stage("2: the whole command distribution", 55e6, 0.0, 1.0, CommandCfg(), "flat"),
+    ]
+
+
+def _seed001_stages() -> list[Stage]:
+    fixed = _fixed_command()
     speed = CommandCfg(vx=(0.0, 1.0), vy=(0.0, 0.0), yaw=(0.0, 0.0))
     return [
         Stage("1: flat, fixed command, BC", 10e6, 0.5, 0.1, fixed, "flat"),
@@ -79,6 +94,15 @@ class CurriculumCfg:
 
     def stage_at(self, steps: int) -> int:
         return int(np.searchsorted(self.boundaries(), steps, side="right") - 1)
+
+
+def curriculum_for(method: str, scale: float = 1 / 20) -> CurriculumCfg | None:
+    """The stage schedule a method trains under (None: a single stage)."""
+    if method == "bc_curriculum":
+        return CurriculumCfg(scale=scale)
+    if method == "inl_fixed_start":
+        return CurriculumCfg(scale=scale, stages=_fixed_start_stages())
+    return None
 
 
 class Curriculum:

@@ -20,7 +20,7 @@ from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from ..core.recorder import attach
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
-from .methods import Curriculum, CurriculumCfg, configure
+from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
 
@@ -95,8 +95,9 @@ class Trainer:
                 n += 1
             rrd.rename(self.run_dir / f"session.{n}.rrd")
         self.curriculum = None
-        if method == "bc_curriculum":
-            self.curriculum = Curriculum(curriculum or CurriculumCfg(), self.env, self.runner.alg)
+        curriculum = curriculum or curriculum_for(method)
+        if curriculum is not None:
+            self.curriculum = Curriculum(curriculum, self.env, self.runner.alg)
         config = {"env": env_cfg.to_dict(), "ppo": ppo.to_dict(), "method": method}
         if self.curriculum is not None:
             config["curriculum"] = asdict(self.curriculum.cfg)

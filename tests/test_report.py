@@ -16,7 +16,7 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     for f in ("README.md", "summary.json", "learning_curves.png", "adaption.png", "terrains.png"):
         assert (out / f).stat().st_size > 500, f
     s = json.loads((out / "summary.json").read_text())
-    assert set(s["steps_to_target"]) == {"inl", "mimic", "bc_curriculum"}
+    assert set(s["steps_to_target"]) == {"inl", "mimic", "bc_curriculum", "inl_fixed_start"}
     assert set(s["steps_to_target"]["inl"]) == {"trot", "pace"}
     assert "trot" in s["steps_to_target"]["mimic"] and "trot" in s["steps_to_target"]["bc_curriculum"]
     assert {"ratio", "target_ratio"} <= set(s["inl_vs_iml"]) or "note" in s["inl_vs_iml"]
@@ -25,7 +25,13 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     for row in s["adaption"].values():
         assert set(row) == cols
         assert all({"survival", "contact_match", "vx_error"} <= set(v) for v in row.values())
-    assert set(s["terrain"]) == {"inl_trot_s0", "mimic_trot_s0", "bc_curriculum_trot_s0", "inl_pace_s0"}
+    assert set(s["terrain"]) == {
+        "inl_trot_s0",
+        "mimic_trot_s0",
+        "bc_curriculum_trot_s0",
+        "inl_fixed_start_trot_s0",
+        "inl_pace_s0",
+    }
     for row in s["terrain"].values():
         assert set(row) == set(TEST_TERRAINS)
         assert all(isinstance(v["reward_per_step"], float) for v in row.values())
