@@ -147,17 +147,12 @@ class HeadlessClient:
 
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[float, dict]:
     """train_sps with the browser lab streaming `shown` worlds at 30 Hz to one connected headless client."""
-    import socket
-
     from .lab import Lab
-    from .viewer import Viewer
+    from .viewer import Viewer, free_port
 
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        viewer = Viewer(lab, port=port)
+        viewer = Viewer(lab, port=free_port())
         viewer.start()
         client = HeadlessClient(viewer.url)
         try:

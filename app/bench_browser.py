@@ -10,7 +10,6 @@ The lab trains (the default task) and streams 16 worlds while a real page with s
 from __future__ import annotations
 
 import os
-import socket
 import tempfile
 import time
 from pathlib import Path
@@ -25,8 +24,11 @@ FLAGS = [
     "--no-sandbox",
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
     "--no-first-run",
 ]
+"""Debian's chromium, headless, with SwiftShader software WebGL (shared/DESIGN.md)"""
 FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
     function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f);
                    else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
@@ -56,17 +58,14 @@ def browser_bench(
     if not os.path.exists(CHROMIUM):
         raise RuntimeError(f"bench --browser needs Debian's chromium at {CHROMIUM} (apt install chromium)")
     from .lab import Lab
-    from .viewer import Viewer
+    from .viewer import Viewer, free_port
 
     with tempfile.TemporaryDirectory() as d, sync_playwright() as p:
         if run_dir is not None:
             lab = Lab(Path(run_dir).parent, run_dir=Path(run_dir), num_shown=shown, record=False)
         else:
             lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
-        viewer = Viewer(lab, port=port)
+        viewer = Viewer(lab, port=free_port())
         lab.start()
         viewer.start()
         browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)

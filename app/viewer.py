@@ -52,6 +52,13 @@ def display_model(robot: RobotCfg) -> mujoco.MjModel:
     return spec.compile()
 
 
+def free_port(host: str = "127.0.0.1") -> int:
+    """A port nobody listens on now (benches and tests start their own lab on it)."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
 def check_port(host: str, port: int) -> None:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

@@ -1,29 +1,19 @@
 """The live lab in a real headless chromium (Debian's), driven by playwright."""
 
-import socket
 import time
 
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from leglab.app.bench_browser import CHROMIUM, FLAGS
 from leglab.app.lab import Lab
-from leglab.app.viewer import Viewer
+from leglab.app.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
 from leglab.policies.ppo_cfg import PPOCfg
 
 pytestmark = pytest.mark.slow
 playwright = pytest.importorskip("playwright.sync_api")
-CHROMIUM = "/usr/bin/chromium"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-]
 LABELS = [
     "Pause",
     "Step",
@@ -42,12 +32,6 @@ LABELS = [
     "checkpoint",
     "camera follow",
 ]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
