@@ -57,9 +57,7 @@ def learning_curves(summary: dict, progress: dict, path: Path) -> None:
     for ax in (ax_r, ax_v):
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def adaption_heatmap(summary: dict, path: Path) -> None:
@@ -85,9 +83,7 @@ def adaption_heatmap(summary: dict, path: Path) -> None:
                     fontsize=8,
                 )
         ax.set_title(f"motion adaption: {key.replace('_', ' ')}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def terrain_bars(summary: dict, path: Path) -> None:
@@ -109,6 +105,10 @@ def terrain_bars(summary: dict, path: Path) -> None:
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
+    _save(fig, path)
+
+
+def _save(fig, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

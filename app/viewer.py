@@ -18,6 +18,7 @@ import numpy as np
 import viser
 from mjviser import ViserMujocoScene
 
+from ..core.env import yaw_of
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
 from ..core.playout import PlayoutBuffer
 from ..robots import RobotCfg
@@ -100,7 +101,6 @@ class Viewer:
         self.rate = rate
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
-        self.mailbox = LatestFrame()
         if lab is not None:
             robot = lab.env.robot
             k = len(lab.stream.worlds)
@@ -116,6 +116,7 @@ class Viewer:
             robot = get_robot(replay[0])
             k = replay[1][0].qpos.shape[0]
             self.reward_names = list(replay[1][0].rewards)
+            self.mailbox = LatestFrame()  # the replay clock pushes the frame to show
             self.replay = Replay(replay[1], self.mailbox)
         self.num_shown = k
         model = display_model(robot)
@@ -396,8 +397,7 @@ class Viewer:
             return
         # integrate the commanded body-frame velocities from where the window starts
         p = actual[0].astype(np.float64)
-        w, x, y, z = frames[0].qpos[k, 3:7]
-        yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        yaw = float(yaw_of(frames[0].qpos[k, 3:7]))
         pts = [p.copy()]
         for a, b in zip(frames[:-1], frames[1:], strict=False):
             dt = max(b.t - a.t, 0.0)

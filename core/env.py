@@ -22,6 +22,12 @@ from .sim import BatchSim
 from .terrain import get_terrain
 
 
+def yaw_of(quat: np.ndarray) -> np.ndarray:
+    """Heading about world z [rad] of MuJoCo wxyz quaternions (..., 4)."""
+    w, x, y, z = np.moveaxis(quat, -1, 0)
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
 def projected_gravity(quat: np.ndarray) -> np.ndarray:
     """Gravity direction in the body frame, from MuJoCo wxyz quaternions (N, 4)."""
     w, x, y, z = quat.T
@@ -117,9 +123,7 @@ class VelocityEnv(VecEnv):
         amp = self.cfg.action.amplitude * self.command.amplitude_scale
         self.lift = gaits.swing_lift(self.phase, self.duty, self.cfg.action.swing_lead) * amp[:, None]
         """each foot's reference lift, as thigh flexion [rad] (the imitation reference reads it)"""
-        self.a_ff = gaits.feedforward(
-            self.phase, self.duty, amp, self.robot.swing_dirs, self.cfg.action.swing_lead
-        )
+        self.a_ff = gaits.lift_to_joints(self.lift, self.robot.swing_dirs)
 
     def joint_targets(self, u: np.ndarray) -> np.ndarray:
         """Map the policy output u (N, 12) to PD targets; sets `feedback`, the learned part [rad]."""
@@ -236,8 +240,7 @@ class VelocityEnv(VecEnv):
         self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)
         self.base_ang_vel = s.sensordata[:, self.gyro_idx].astype(np.float32)
         self.world_lin_vel = s.qvel[:, :3].astype(np.float32)
-        w, x, y, z = s.qpos[:, 3:7].T
-        self.yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)).astype(np.float32)
+        self.yaw = yaw_of(s.qpos[:, 3:7]).astype(np.float32)
         self.torques = s.actuator_force.astype(np.float32)
         self.undesired_contacts = s.sensordata[:, self.undesired_idx] > 1.0
         contacts = s.sensordata[:, self.foot_idx] > 1.0

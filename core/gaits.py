@@ -96,7 +96,12 @@ def feedforward(
     which keeps the foot under the hip while it rises.
     """
     lift = swing_lift(phase, duty, lead) * np.asarray(amplitude, dtype=np.float32).reshape(-1, 1)
-    out = np.zeros((phase.shape[0], 4, 3), dtype=np.float32)
+    return lift_to_joints(lift, swing_dirs)
+
+
+def lift_to_joints(lift: np.ndarray, swing_dirs: tuple[float, float]) -> np.ndarray:
+    """Joint offsets (N, 12) for each leg's lift (N, 4) as thigh flexion [rad]; hips stay at 0."""
+    out = np.zeros((lift.shape[0], 4, 3), dtype=np.float32)
     out[:, :, 1] = swing_dirs[0] * lift
     out[:, :, 2] = swing_dirs[1] * lift
     return out.reshape(-1, 12)

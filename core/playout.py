@@ -55,14 +55,15 @@ class PlayoutBuffer:
             if not self.frames:
                 return None
             newest = self.frames[-1].t
-            lag = self.lag_s * self.rate()  # the lag in sim seconds
+            rate = self.rate()
+            lag = self.lag_s * rate  # the lag in sim seconds
             target = newest - lag
             if self.play_t is None or self.play_t < target - 2 * lag:
                 self.play_t = max(target, self.frames[0].t)  # start, or far behind: catch up at once
             else:
                 # run at the production rate, steered gently towards the target lag (gaps and bursts even out)
                 gain = float(np.clip(1.0 + (target - self.play_t) / max(lag, 1e-6), 0.5, 1.5))
-                self.play_t += dt_wall * self.rate() * gain
+                self.play_t += dt_wall * rate * gain
             self.play_t = min(self.play_t, newest)
             if self.play_t == self._shown_t:
                 return None  # nothing new (paused): the last pose is already on screen
