@@ -337,12 +337,21 @@ class Report:
     """only these methods: inl, mimic, bc_curriculum, inl_fixed_start"""
     iml_factor: int = 1
     """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
+    gait_factor: int | None = None
+    """train the gaits other than trot this many times trot's iterations (default 2; --quick 1)"""
 
     def __call__(self) -> None:
         from .report import ReportPlan, command_line, run_report
 
         plan = ReportPlan.make(
-            self.quick, self.seeds, self.iterations, self.num_envs, self.gaits, self.methods, self.iml_factor
+            self.quick,
+            self.seeds,
+            self.iterations,
+            self.num_envs,
+            self.gaits,
+            self.methods,
+            self.iml_factor,
+            self.gait_factor,
         )
         runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
         run_report(plan, self.out, runs, command_line(ARGV), self.quick)

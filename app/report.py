@@ -56,6 +56,9 @@ class ReportPlan:
     eval_seconds: float
     iml_factor: int = 1
     """the IML runs train this many times INL's iterations, so that a ratio up to it can be measured"""
+    gait_factor: int = 1
+    """the gaits other than trot train this many times its iterations (pace stood still at 3 M steps and
+    walked at 6 M: vx 0.10 vs 0.41 m/s under a 0.5 m/s command)"""
 
     @property
     def steps_per_run(self) -> int:
@@ -73,14 +76,18 @@ class ReportPlan:
         gaits: tuple[str, ...] | None,
         methods: tuple[str, ...] | None,
         iml_factor: int = 1,
+        gait_factor: int | None = None,
     ) -> ReportPlan:
         if quick:
             plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 4.0, 16, 5.0)
         else:
-            plan = ReportPlan(3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0)
+            plan = ReportPlan(3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0, gait_factor=2)
         plan.iml_factor = iml_factor
-        if iml_factor < 1:
-            raise ValueError(f"--iml-factor must be at least 1, got {iml_factor}")
+        if gait_factor is not None:
+            plan.gait_factor = gait_factor
+        for flag, v in (("iml-factor", plan.iml_factor), ("gait-factor", plan.gait_factor)):
+            if v < 1:
+                raise ValueError(f"--{flag} must be at least 1, got {v}")
         if seeds is not None:
             plan.seeds = seeds
         if iterations is not None:
@@ -122,7 +129,12 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
         return RunSpec(m, g, s, plan.iterations_of(m), plan.iml_factor if m in IML_METHODS else 1)
 
     runs = [spec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
-    runs += [spec("inl", g, 0) for g in plan.gaits if g != "trot" and "inl" in plan.methods]
+    k = plan.gait_factor
+    runs += [
+        RunSpec("inl", g, 0, plan.iterations * k, k)
+        for g in plan.gaits
+        if g != "trot" and "inl" in plan.methods
+    ]
     return runs
 
 
@@ -227,12 +239,14 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
     cores = os.cpu_count() or 1
     specs = plan_runs(plan)
-    steps = sum(s.iterations for s in specs) * 24 * plan.num_envs
+    todo = [s for s in specs if not (runs_root / s.name / "done.json").exists()]
+    steps = sum(s.iterations for s in todo) * 24 * plan.num_envs
     # measured on 2 cores: ~12k env steps/s while training, so ~6k per core
     minutes = steps / (6000 * cores) / 60 * 1.4
     print(f"report gaits: {len(specs)} runs × {plan.iterations} iterations × {plan.num_envs} worlds → {out}")
     print(
-        f"  {cores} CPU cores: about {minutes:.0f} min{'' if cores >= 4 else ' (few cores: slower, but it finishes)'}"
+        f"  {len(todo)} to train on {cores} CPU cores: about {minutes:.0f} min"
+        f"{'' if cores >= 4 else ' (few cores: slower, but it finishes)'}"
     )
     out.mkdir(parents=True, exist_ok=True)
     runs_root.mkdir(parents=True, exist_ok=True)

@@ -151,6 +151,12 @@ def write_readme(summary: dict, out: Path) -> None:
             f" The IML baselines train {p['iml_factor']}× as long ({p['iml_factor'] * p['steps_per_run'] / 1e6:.2f} M env steps)."
             if p.get("iml_factor", 1) > 1
             else ""
+        )
+        + (
+            f" The other gaits train {p['gait_factor']}× as long ({p['gait_factor'] * p['steps_per_run'] / 1e6:.2f} M"
+            " env steps), with the gait-contact reward at 2.0 instead of trot's 0.5 (`RewardCfg.gait_weights`)."
+            if p.get("gait_factor", 1) > 1
+            else ""
         ),
         "",
         "## INL vs IML on trot",

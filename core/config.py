@@ -64,12 +64,26 @@ class RewardCfg:
         }
     )
     """reward term name (a function in core.rewards) → weight; each term is multiplied by the env dt"""
+    gait_weights: dict[str, dict[str, float]] = field(
+        default_factory=lambda: {g: {"gait_contact": 2.0} for g in ("step", "pace", "bound", "pronk")}
+    )
+    """per-gait overrides of `weights`. Trot is natural to the robot and keeps its schedule at 0.5; the
+    statically unstable gaits ignored it at 0.5 (pace, 3 M steps: contact match 0.29 at 0.5, 0.71 at 1.0,
+    0.79 at 2.0)"""
     scale: float = 1.0
     """strength of the extrinsic reward: the summed terms are multiplied by it (seed 001's curriculum)"""
     tracking_sigma: float = 0.25
     """σ² of the exponential tracking kernels [(m/s)²]"""
     air_time_target: float = 0.5
     """the air time that feet_air_time rewards beyond [s]"""
+    foot_force_sigma: float = 100.0
+    """σ_F² of swing_foot_force [N²]"""
+    foot_speed_sigma: float = 0.25
+    """σ_v² of stance_foot_speed [(m/s)²]"""
+
+    def for_gait(self, gait: str) -> dict[str, float]:
+        """The reward weights a policy of `gait` trains with."""
+        return self.weights | self.gait_weights.get(gait, {})
 
 
 @dataclass

@@ -64,7 +64,7 @@ class VelocityEnv(VecEnv):
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
         self.reward_terms = [
-            (n, get_term(n), w * self.dt) for n, w in cfg.rewards.weights.items() if w != 0.0
+            (n, get_term(n), w * self.dt) for n, w in cfg.rewards.for_gait(cfg.gait).items() if w != 0.0
         ]
 
         n = self.num_envs
@@ -102,6 +102,10 @@ class VelocityEnv(VecEnv):
             fr[:, mujoco_id(model, "geom", s), 0] = self.friction
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
+        self.foot_pos = self.site_xpos[:, self.foot_site_ids].astype(np.float32)
+        """world positions of the feet (N, 4, 3) [m]"""
+        self.foot_vel = np.zeros_like(self.foot_pos)
+        """world velocities of the feet over the last env step (N, 4, 3) [m/s]"""
 
     def set_terrain(self, name: str) -> None:
         """Move every world onto another terrain (a curriculum stage); all worlds restart."""
@@ -149,6 +153,10 @@ class VelocityEnv(VecEnv):
         self.u = u
         self.sim.ctrl[:] = self.joint_targets(u)
         unstable = self.sim.step()
+        foot_pos = self.site_xpos[:, self.foot_site_ids].astype(np.float32)
+        self.foot_vel = (foot_pos - self.foot_pos) / self.dt
+        self.foot_vel[unstable] = 0.0
+        self.foot_pos = foot_pos
 
         self.clock = np.mod(self.clock + self.dt / self.period, 1.0).astype(np.float32)
         self.command.tick(self.dt)
@@ -213,6 +221,7 @@ class VelocityEnv(VecEnv):
         qvel = self.rng.uniform(-0.2, 0.2, (k, self.sim.model.nv))
         self.sim.set_state(ids, qpos, qvel)
         self.sim.ctrl[ids] = qpos[:, 7:]
+        self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
         self.episode_length_buf[torch.from_numpy(ids)] = 0
         self.clock[ids] = self.rng.random(k)
         self.feedback[ids] = 0.0

@@ -65,6 +65,24 @@ def gait_contact(env: VelocityEnv) -> np.ndarray:
     return np.mean(env.contacts == env.desired_contacts, axis=1)
 
 
+def swing_foot_force(env: VelocityEnv) -> np.ndarray:
+    """Σ over feet the gait wants in the air of 1 − exp(−F²/σ_F²): a smooth count of swing feet that push.
+
+    With `stance_foot_speed`, Walk These Ways' shaped contact tracking: unlike the 0/1 `gait_contact`, it
+    says how far a foot is from its schedule.
+    """
+    force = env.sensordata[:, env.foot_idx]
+    swing = ~env.desired_contacts
+    return np.sum(swing * (1.0 - np.exp(-np.square(force) / env.cfg.rewards.foot_force_sigma)), axis=1)
+
+
+def stance_foot_speed(env: VelocityEnv) -> np.ndarray:
+    """Σ over feet the gait wants on the ground of 1 − exp(−|v_xy|²/σ_v²): stance feet that slide or lift."""
+    speed2 = np.sum(np.square(env.foot_vel[:, :, :2]), axis=2)
+    stance = env.desired_contacts
+    return np.sum(stance * (1.0 - np.exp(-speed2 / env.cfg.rewards.foot_speed_sigma)), axis=1)
+
+
 TERMS = {
     f.__name__: f
     for f in (
@@ -79,6 +97,8 @@ TERMS = {
         dof_acc_l2,
         collision,
         gait_contact,
+        swing_foot_force,
+        stance_foot_speed,
     )
 }
 TERMS.update(imitation.TERMS)

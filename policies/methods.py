@@ -37,6 +37,8 @@ def configure(method: str, cfg: EnvCfg) -> EnvCfg:
     elif method == "bc_curriculum":
         cfg.action.kind = "joint"
         cfg.rewards.weights = dict(imitation.SEED001_WEIGHTS)
+    if method in IML_METHODS:
+        cfg.rewards.gait_weights = {}  # their reward tables are whole: no per-gait additions
     return cfg
 
 

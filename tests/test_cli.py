@@ -67,6 +67,7 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["eval", "--run-dir", "runs/none", "--terrain", "lava"], "valid terrains"),
         (["report", "gaits", "--gaits", "gallop"], "valid gaits: stand, step, trot"),
         (["report", "gaits", "--methods", "dagger"], "valid methods: inl, mimic, bc_curriculum"),
+        (["report", "gaits", "--gait-factor", "0"], "--gait-factor must be at least 1"),
         (["report", "gaits", "--gaits", "pace"], "must include trot"),
     ],
 )

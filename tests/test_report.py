@@ -11,7 +11,7 @@ pytestmark = pytest.mark.slow
 def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp_path, capsys):
     out, runs = tmp_path / "gaits", tmp_path / "runs"
     args = ["report", "gaits", "--quick", "--iterations", "2", "--num-envs", "16"]
-    args += ["--gaits", "trot", "pace", "--out", str(out), "--runs", str(runs)]
+    args += ["--gaits", "trot", "pace", "--gait-factor", "2", "--out", str(out), "--runs", str(runs)]
     assert main(args) == 0
     for f in ("README.md", "summary.json", "learning_curves.png", "adaption.png", "terrains.png"):
         assert (out / f).stat().st_size > 500, f
@@ -30,8 +30,11 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
         "mimic_trot_s0",
         "bc_curriculum_trot_s0",
         "inl_fixed_start_trot_s0",
-        "inl_pace_s0",
+        "inl_pace_s0_x2",
     }
+    # the gaits other than trot train gait-factor times as long, under a name that says so
+    assert json.loads((runs / "inl_pace_s0_x2" / "done.json").read_text())["iterations"] == 4
+    assert json.loads((runs / "inl_trot_s0" / "done.json").read_text())["iterations"] == 2
     for row in s["terrain"].values():
         assert set(row) == set(TEST_TERRAINS)
         assert all(isinstance(v["reward_per_step"], float) for v in row.values())

@@ -185,3 +185,41 @@ def test_gait_contact_counts_matching_feet():
         desired_contacts=np.array([[1, 1, 0, 0], [0, 1, 0, 1]], bool),
     )
     assert np.allclose(rewards.gait_contact(s), [1.0, 0.0])
+
+
+def test_shaped_contact_terms_measure_distance_from_the_schedule():
+    want = np.array([[1, 1, 0, 0]] * 2, bool)
+    s = state(
+        sensordata=np.array([[40.0, 40, 0, 0], [40, 40, 40, 40]]),
+        foot_idx=np.arange(4),
+        desired_contacts=want,
+        foot_vel=np.zeros((2, 4, 3)),
+    )
+    # only the swing feet that push count, each by how hard
+    assert np.allclose(rewards.swing_foot_force(s), [0.0, 2.0], atol=1e-6)
+    assert np.allclose(rewards.stance_foot_speed(s), 0.0)
+    s.foot_vel[1, :, 0] = 1.0  # every foot slides at 1 m/s: only the two stance feet are penalised
+    assert rewards.stance_foot_speed(s)[0] == 0.0 and 1.9 < rewards.stance_foot_speed(s)[1] < 2.0
+
+
+def test_foot_velocity_has_no_spike_at_a_reset():
+    env = VelocityEnv(EnvCfg(num_envs=2, gait="stand"))
+    for _ in range(5):
+        env.step(torch.zeros(2, 12))
+    assert np.abs(env.foot_vel).max() < 1.0  # standing
+    env.reset_worlds(np.array([0]))  # the robot jumps back to its spawn; that is no foot motion
+    env.step(torch.zeros(2, 12))
+    assert np.abs(env.foot_vel).max() < 1.0
+
+
+def test_unstable_gaits_train_with_a_stronger_contact_reward():
+    cfg = EnvCfg()
+    assert cfg.rewards.for_gait("trot")["gait_contact"] == 0.5
+    assert cfg.rewards.for_gait("pace")["gait_contact"] == 2.0
+    pace = VelocityEnv(EnvCfg(num_envs=2, gait="pace"))
+    weights = {name: w for name, _, w in pace.reward_terms}
+    assert weights["gait_contact"] == pytest.approx(2.0 * pace.dt)
+    from leglab.policies.methods import configure
+
+    mimic = configure("mimic", EnvCfg(gait="pace"))
+    assert "gait_contact" not in mimic.rewards.for_gait("pace")
