@@ -30,6 +30,9 @@ class Train:
     method: str = "inl"
     """inl (instruction learning), mimic (imitation with a mimic reward), bc_curriculum (seed 001), or
     inl_fixed_start (INL under seed 001's fixed-command first stage); the imitation methods use the joint action"""
+    gaits: tuple[str, ...] = ()
+    """train one gait-conditioned policy over these gaits, drawn per world (e.g. --gaits step trot pace
+    bound pronk); the page's gait dropdown then switches its gait live"""
     terrain: str = "flat"
     """flat, rock, moss, snow, sand or rough"""
     num_envs: int = 512
@@ -66,10 +69,12 @@ class Train:
             action=ActionCfg(kind=self.action),
             terrain=self.terrain,
         )
+        cfg.commands.gaits = tuple(self.gaits)
         cfg.validate()
         get_method(self.method)
         name = self.action if self.method == "inl" else self.method
-        run_dir = self.run_dir or default_run_dir(self.robot, self.gait, name)
+        gait = "gaits" if self.gaits else self.gait
+        run_dir = self.run_dir or default_run_dir(self.robot, gait, name)
         minutes = self.minutes if self.iterations is None and self.minutes is not None else None
         if self.iterations is None and minutes is None:
             minutes = 3.0
@@ -78,7 +83,8 @@ class Train:
         )
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
-        print(f"training {self.robot} {self.gait} ({name}) with {self.num_envs} worlds → {run_dir}")
+        gait = "+".join(self.gaits) if self.gaits else self.gait
+        print(f"training {self.robot} {gait} ({name}) with {self.num_envs} worlds → {run_dir}")
         try:
             ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
         finally:
@@ -339,6 +345,9 @@ class Report:
     """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
     gait_factor: int | None = None
     """train the gaits other than trot this many times trot's iterations (default 2; --quick 1)"""
+    conditioned_factor: int | None = None
+    """train the gait-conditioned policy (one for every gait) this many times trot's iterations (default 6;
+    --quick 1)"""
 
     def __call__(self) -> None:
         from .report import ReportPlan, command_line, run_report
@@ -352,6 +361,7 @@ class Report:
             self.methods,
             self.iml_factor,
             self.gait_factor,
+            self.conditioned_factor,
         )
         runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
         run_report(plan, self.out, runs, command_line(ARGV), self.quick)

@@ -35,6 +35,8 @@ AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
 TARGET_VX_ERROR = 0.1
 SEED001_STEPS = 65e6
+CONDITIONED = "gaits"
+"""the gait name of the report's gait-conditioned run: one policy, the gait drawn per world"""
 
 
 @dataclass
@@ -56,6 +58,9 @@ class ReportPlan:
     eval_seconds: float
     iml_factor: int = 1
     """the IML runs train this many times INL's iterations, so that a ratio up to it can be measured"""
+    conditioned_factor: int = 1
+    """the gait-conditioned policy (one policy for every gait of the set) trains this many times trot's
+    iterations"""
     gait_factor: int = 1
     """the gaits other than trot train this many times its iterations (pace stood still at 3 M steps and
     walked at 6 M: vx 0.10 vs 0.41 m/s under a 0.5 m/s command)"""
@@ -77,15 +82,24 @@ class ReportPlan:
         methods: tuple[str, ...] | None,
         iml_factor: int = 1,
         gait_factor: int | None = None,
+        conditioned_factor: int | None = None,
     ) -> ReportPlan:
         if quick:
             plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 4.0, 16, 5.0)
         else:
-            plan = ReportPlan(3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0, gait_factor=2)
+            plan = ReportPlan(
+                3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0, conditioned_factor=6, gait_factor=2
+            )
         plan.iml_factor = iml_factor
         if gait_factor is not None:
             plan.gait_factor = gait_factor
-        for flag, v in (("iml-factor", plan.iml_factor), ("gait-factor", plan.gait_factor)):
+        if conditioned_factor is not None:
+            plan.conditioned_factor = conditioned_factor
+        for flag, v in (
+            ("iml-factor", plan.iml_factor),
+            ("gait-factor", plan.gait_factor),
+            ("conditioned-factor", plan.conditioned_factor),
+        ):
             if v < 1:
                 raise ValueError(f"--{flag} must be at least 1, got {v}")
         if seeds is not None:
@@ -120,7 +134,10 @@ class RunSpec:
 
 
 def target_command(gait: str) -> EvalCommand:
-    """The command a gait is judged under: 0.5 m/s forward, stepping in place at 0 m/s."""
+    """The command a gait is judged under: 0.5 m/s forward, stepping in place at 0 m/s (the gait-conditioned
+    policy's learning curve: trotting)."""
+    if gait == CONDITIONED:
+        return EvalCommand(vx=0.5, gait="trot")
     return EvalCommand(vx=0.0 if gait == "step" else 0.5)
 
 
@@ -135,6 +152,9 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
         for g in plan.gaits
         if g != "trot" and "inl" in plan.methods
     ]
+    if "inl" in plan.methods and len(plan.gaits) > 1:
+        k = plan.conditioned_factor
+        runs.append(RunSpec("inl", CONDITIONED, 0, plan.iterations * k, k))
     return runs
 
 
@@ -145,7 +165,11 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     if (run_dir / "done.json").exists():
         print(f"  {spec.name}: finished earlier, kept", flush=True)
         return
-    cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
+    cfg = EnvCfg(
+        gait="trot" if spec.gait == CONDITIONED else spec.gait, num_envs=plan.num_envs, seed=spec.seed
+    )
+    if spec.gait == CONDITIONED:
+        cfg.commands.gaits = plan.gaits
     ppo = PPOCfg(save_interval=plan.save_interval)
     curriculum = curriculum_for(spec.method, spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
@@ -261,6 +285,8 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
     per_seed: dict[str, dict[str, list]] = {}
     for s in specs:
+        if s.gait == CONDITIONED:
+            continue
         per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(curves[s.name]))
     summary_steps = {
         m: {g: (None if None in v else float(np.mean(v))) for g, v in gs.items()}
@@ -270,14 +296,18 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
     print("evaluating gaits, motion adaption and terrains", flush=True)
     policies = [s for s in specs if s.seed == 0]
-    gaits, adaption, terrain = {}, {}, {}
+    gaits, adaption, terrain, conditioned = {}, {}, {}, {}
     for s in policies:
         run_dir = runs_root / s.name
         cache = EvalCache(run_dir)
-        cmd = target_command(s.gait)
 
         def ev(key: str, c: EvalCommand, rd=run_dir, cache=cache) -> dict:
             return _brief(cache.get(key, lambda: evaluate(rd, c, plan.eval_seconds, plan.eval_envs)))
+
+        if s.gait == CONDITIONED:
+            conditioned = {g: ev(f"gait/{g}", _with(target_command(g), gait=g)) for g in plan.gaits}
+            continue
+        cmd = target_command(s.gait)
 
         terrain[s.name] = {t: ev(f"terrain/{t}", _with(cmd, terrain=t)) for t in TEST_TERRAINS}
         if s.method != "inl":
@@ -304,6 +334,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "inl_vs_iml": comparison,
         "gaits": gaits,
         "adaption": adaption,
+        "gait_conditioned": conditioned,
         "terrain": terrain,
         "terrains": {
             t: {"friction": TERRAINS[t].friction, "roughness_cm": TERRAINS[t].roughness_cm}

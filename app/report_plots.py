@@ -211,6 +211,24 @@ def write_readme(summary: dict, out: Path) -> None:
             f"| {g} | {_fmt(r['contact_match'])} | {_fmt(r['survival'])} | {_fmt(r['vx_error'])} | {_fmt(stt)} |"
             + (" met |" if ok else " **short** |")
         )
+    if summary.get("gait_conditioned"):
+        k = p.get("conditioned_factor", 1)
+        lines += [
+            "",
+            "## One gait-conditioned policy",
+            "",
+            f"One policy for every gait, the gait a command drawn per world ({k * p['steps_per_run'] / 1e6:.2f} M env"
+            " steps); evaluated with every world held at one gait, same commands and targets as above.",
+            "",
+            "| gait | contact match | survival | vx error | targets |",
+            "|---|---|---|---|---|",
+        ]
+        for g, r in summary["gait_conditioned"].items():
+            ok = (r["contact_match"] or 0) >= 0.8 and (r["survival"] or 0) >= 0.95
+            lines.append(
+                f"| {g} | {_fmt(r['contact_match'])} | {_fmt(r['survival'])} | {_fmt(r['vx_error'])} |"
+                + (" met |" if ok else " **short** |")
+            )
     lines += ["", "## Motion adaption (seed 000's factors)", ""]
     lines += [
         "Survival / contact match / vx error; target: survival ≥ 0.9 at period ×0.88, ×1.26 and amplitude ×0.88.",

@@ -56,6 +56,10 @@ class VelocityCommand:
         self.cmd[ids[r.random(k) < c.standing_fraction]] = 0.0
         self.period_scale[ids] = r.uniform(*c.period_scale, k)
         self.amplitude_scale[ids] = r.uniform(*c.amplitude_scale, k)
+        if c.gaits:
+            self.gait_idx[ids] = np.array([GAIT_NAMES.index(g) for g in c.gaits])[
+                r.integers(len(c.gaits), size=k)
+            ]
         self.timer[ids] = 0.0
 
     def tick(self, dt: float) -> None:

@@ -23,6 +23,9 @@ class CommandCfg:
     """time between command resamples [s]"""
     standing_fraction: float = 0.1
     """fraction of resamples that command zero velocity"""
+    gaits: tuple[str, ...] = ()
+    """gaits drawn per world at each resample, which makes the policy gait-conditioned (the gait is in its
+    observation); empty keeps every world on `EnvCfg.gait`"""
 
 
 @dataclass
@@ -120,7 +123,8 @@ class EnvCfg:
         from .terrain import get_terrain
 
         get_robot(self.robot)
-        get_gait(self.gait)
+        for g in (self.gait, *self.commands.gaits):
+            get_gait(g)
         get_terrain(self.terrain)
         if self.action.kind not in ACTIONS:
             raise ValueError(f"unknown action {self.action.kind!r}; valid actions: {', '.join(ACTIONS)}")

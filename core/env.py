@@ -63,8 +63,13 @@ class VelocityEnv(VecEnv):
         )
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
+        # each term's weight per gait (G,), looked up per world: a gait-conditioned policy's worlds differ
+        per_gait = [cfg.rewards.for_gait(g) for g in gaits.GAIT_NAMES]
+        names = [
+            n for n in dict.fromkeys(k for w in per_gait for k in w) if any(w.get(n, 0.0) for w in per_gait)
+        ]
         self.reward_terms = [
-            (n, get_term(n), w * self.dt) for n, w in cfg.rewards.for_gait(cfg.gait).items() if w != 0.0
+            (n, get_term(n), np.array([w.get(n, 0.0) * self.dt for w in per_gait], np.float32)) for n in names
         ]
 
         n = self.num_envs
@@ -169,8 +174,9 @@ class VelocityEnv(VecEnv):
 
         reward = np.zeros(self.num_envs, np.float32)
         self.last_rewards = {}
+        g = self.command.gait_idx
         for name, fn, w in self.reward_terms:
-            r = (fn(self) * w).astype(np.float32)
+            r = (fn(self) * w[g]).astype(np.float32)
             r[unstable] = 0.0
             self.last_rewards[name] = r
             self.episode_sums[name] += r

@@ -51,7 +51,8 @@ def fixed_command_env(
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions, checkpoint)
     c = command
-    env.command.set_fixed(c.vx, c.vy, c.yaw, c.period_scale, c.amplitude_scale, c.gait)
+    # a gait-conditioned run draws gaits per world: hold them all at one
+    env.command.set_fixed(c.vx, c.vy, c.yaw, c.period_scale, c.amplitude_scale, c.gait or cfg.gait)
     return env, policy, env.reset_now(np.arange(num_envs))
 
 

@@ -64,6 +64,7 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["train", "--minutes", "-1"], "--minutes must be positive"),
         (["train", "--method", "dagger"], "valid methods: inl, mimic, bc_curriculum"),
         (["train", "--terrain", "lava"], "valid terrains: flat, rock, moss, snow, sand"),
+        (["train", "--gaits", "trot", "gallop"], "valid gaits: stand, step, trot"),
         (["eval", "--run-dir", "runs/none", "--terrain", "lava"], "valid terrains"),
         (["report", "gaits", "--gaits", "gallop"], "valid gaits: stand, step, trot"),
         (["report", "gaits", "--methods", "dagger"], "valid methods: inl, mimic, bc_curriculum"),

@@ -39,6 +39,11 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
         assert set(row) == set(TEST_TERRAINS)
         assert all(isinstance(v["reward_per_step"], float) for v in row.values())
     assert all(s["terrains"][t]["roughness_cm"] >= 0 for t in TEST_TERRAINS)
+    # one gait-conditioned policy, judged at each gait of the set
+    assert set(s["gait_conditioned"]) == {"trot", "pace"}
+    assert all({"survival", "contact_match", "vx_error"} <= set(v) for v in s["gait_conditioned"].values())
+    cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]["gaits"]
+    assert cond == ["trot", "pace"]
     readme = (out / "README.md").read_text()
     assert "![learning curves](learning_curves.png)" in readme and "leglab report gaits --quick" in readme
 

@@ -9,6 +9,7 @@ import torch
 from leglab.core import rewards
 from leglab.core.config import ActionCfg, EnvCfg
 from leglab.core.env import VelocityEnv
+from leglab.core.gaits import GAIT_NAMES
 from leglab.core.sim import BatchSim
 from leglab.robots import get_robot
 
@@ -218,8 +219,36 @@ def test_unstable_gaits_train_with_a_stronger_contact_reward():
     assert cfg.rewards.for_gait("pace")["gait_contact"] == 2.0
     pace = VelocityEnv(EnvCfg(num_envs=2, gait="pace"))
     weights = {name: w for name, _, w in pace.reward_terms}
-    assert weights["gait_contact"] == pytest.approx(2.0 * pace.dt)
+    g = GAIT_NAMES.index
+    assert weights["gait_contact"][g("pace")] == pytest.approx(2.0 * pace.dt)
+    assert weights["gait_contact"][g("trot")] == pytest.approx(0.5 * pace.dt)
     from leglab.policies.methods import configure
 
     mimic = configure("mimic", EnvCfg(gait="pace"))
     assert "gait_contact" not in mimic.rewards.for_gait("pace")
+
+
+def test_a_gait_conditioned_task_draws_each_world_a_gait_and_rewards_it_by_that_gait():
+    cfg = EnvCfg(num_envs=64, gait="trot")
+    cfg.commands.gaits = ("trot", "pace", "bound")
+    env = VelocityEnv(cfg)
+    drawn = {GAIT_NAMES[i] for i in env.command.gait_idx}
+    assert drawn == {"trot", "pace", "bound"}
+    env.command.apply(np.array([0]), "gait", "pronk")  # a user's choice is held through resamples
+    env.command.sample(np.arange(64))
+    assert GAIT_NAMES[env.command.gait_idx[0]] == "pronk"
+    env.step(torch.zeros(64, 12))
+    trot, pace = (
+        env.command.gait_idx == GAIT_NAMES.index("trot"),
+        env.command.gait_idx == GAIT_NAMES.index("pace"),
+    )
+    # the contact reward per matching foot is 4× larger on a pace world than on a trot world
+    some = rewards.gait_contact(env) > 0
+    per_match = env.last_rewards["gait_contact"][some] / rewards.gait_contact(env)[some]
+    trot, pace = trot[some], pace[some]
+    assert trot.any() and pace.any()
+    assert np.allclose(per_match[pace], 4 * per_match[trot][0], rtol=1e-4)
+    with pytest.raises(ValueError, match="valid gaits"):
+        bad = EnvCfg(num_envs=2)
+        bad.commands.gaits = ("trot", "gallop")
+        VelocityEnv(bad)
