@@ -195,6 +195,8 @@ class Serve:
     port: int = 8080
     robot: str = "quadruped"
     gait: str = "trot"
+    gaits: tuple[str, ...] = ()
+    """train one gait-conditioned policy over these gaits (the gait dropdown then switches it live)"""
     action: str = "instruction"
     num_envs: int = 512
     """training worlds (play mode simulates only the shown ones)"""
@@ -217,6 +219,7 @@ class Serve:
         cfg = EnvCfg(
             robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action)
         )
+        cfg.commands.gaits = tuple(self.gaits)
         cfg.validate()
         serve(
             cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record

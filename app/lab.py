@@ -18,6 +18,7 @@ import torch
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
+from ..core.gaits import GAIT_NAMES
 from ..core.recorder import attach
 from ..policies.checkpoints import CheckpointError, list_checkpoints
 from ..policies.policy import LatentTap, Policy, load_policy, run_env_cfg
@@ -70,7 +71,8 @@ class Lab:
         """(title, body) for the viewer to show in every page"""
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
-            self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait}_{cfg.action.kind}"
+            gait = "gaits" if cfg.commands.gaits else cfg.gait
+            self.run_dir = self.runs_root / f"lab_{cfg.robot}_{gait}_{cfg.action.kind}"
             self.trainer = Trainer(
                 cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record, num_shown=num_shown
             )
@@ -151,7 +153,10 @@ class Lab:
         if latents is not None and now - self._last_tsne_sample > 0.5:
             self._last_tsne_sample = now
             ids = np.random.default_rng().choice(env.num_envs, size=min(32, env.num_envs), replace=False)
-            labels = [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
+            if env.cfg.commands.gaits:  # a gait-conditioned policy: do its latents separate the gaits?
+                labels = [GAIT_NAMES[i] for i in env.command.gait_idx[ids]]
+            else:
+                labels = [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
             self.tsne.add(latents[ids], labels)
 
     def _drain(self) -> None:
