@@ -68,13 +68,17 @@ def browser_of(page):
     return page.context.browser
 
 
-def number_input(page, label: str):
-    """The number box beside a viser slider, found through its <label for=…>."""
+def control_row(page, label: str):
+    """The row of the viser control labelled `label` (found through its <label>)."""
     for lab in page.locator("label", has_text=label).all():
         if lab.inner_text().strip() == label:
-            row = lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
-            return row.locator("input:not([type=checkbox])").last
+            return lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
     raise AssertionError(f"no control labelled {label!r}")
+
+
+def number_input(page, label: str):
+    """The number box beside a viser slider."""
+    return control_row(page, label).locator("input:not([type=checkbox])").last
 
 
 def test_page_shows_webgl_canvas_and_every_label(lab_page):
@@ -115,6 +119,20 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
     assert abs(float(lab.env.command.cmd[other, 0]) - 0.6) > 1e-6, (
         "apply to all is off: other worlds keep theirs"
     )
+
+
+def test_gait_dropdown_switches_the_selected_worlds_gait(lab_page):
+    lab, _, page = lab_page
+    world = int(lab.stream.worlds[0])
+    control_row(page, "gait").locator("input:not([type=hidden])").first.click()
+    page.get_by_role("option", name="pace", exact=True).click()
+    deadline = time.time() + 10
+    while lab.env.command.value(world, "gait") != "pace":
+        assert time.time() < deadline, "the gait never reached the sim"
+        time.sleep(0.01)
+    # the sim follows it: that world's feedforward now lifts its two left feet together
+    offsets = lab.env.gait_offsets[lab.env.command.gait_idx[world]]
+    assert offsets[0] == offsets[2] and offsets[1] == offsets[3] and offsets[0] != offsets[1]
 
 
 def test_out_of_range_value_from_a_page_is_clamped_on_the_server(lab_page):
