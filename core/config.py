@@ -68,11 +68,16 @@ class RewardCfg:
     )
     """reward term name (a function in core.rewards) → weight; each term is multiplied by the env dt"""
     gait_weights: dict[str, dict[str, float]] = field(
-        default_factory=lambda: {g: {"gait_contact": 2.0} for g in ("step", "pace", "bound", "pronk")}
+        default_factory=lambda: {
+            "step": {"gait_contact": 4.0},
+            "pace": {"gait_contact": 2.0},
+            "bound": {"gait_contact": 2.0},
+            "pronk": {"gait_contact": 4.0},
+        }
     )
     """per-gait overrides of `weights`. Trot is natural to the robot and keeps its schedule at 0.5; the
-    statically unstable gaits ignored it at 0.5 (pace, 3 M steps: contact match 0.29 at 0.5, 0.71 at 1.0,
-    0.79 at 2.0)"""
+    other gaits ignored it at 0.5 (pace, 3 M steps: contact match 0.29 at 0.5, 0.71 at 1.0, 0.79 at 2.0;
+    pronk, 6 M steps: 0.77 at 2.0, 0.91 at 4.0; step 0.790 at 2.0, 0.797 at 4.0)"""
     scale: float = 1.0
     """strength of the extrinsic reward: the summed terms are multiplied by it (seed 001's curriculum)"""
     tracking_sigma: float = 0.25
