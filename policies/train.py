@@ -8,6 +8,7 @@ import json
 import os
 import statistics
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -15,6 +16,7 @@ from pathlib import Path
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils import logger as rsl_logger
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
@@ -27,6 +29,22 @@ from .ppo_cfg import PPOCfg
 
 class _BudgetReached(Exception):
     pass
+
+
+# rsl_rl's logger prints a block per iteration and we print our own progress line instead. Silencing its
+# module's print, rather than swapping sys.stdout, leaves other threads' output (and pytest's capture) alone:
+# the lab trains in a thread while commands run in the main one.
+rsl_logger.print = lambda *args, **kwargs: None
+_QUIET = threading.Lock()
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Swallow rsl_rl's printouts. sys.stdout is one global: two trainers (the lab's thread and a command in
+    the main thread) that swapped it at once could each restore the other's stand-in, leaving a closed
+    stream as sys.stdout, so the swaps take turns."""
+    with _QUIET, contextlib.redirect_stdout(io.StringIO()):
+        yield
 
 
 class LeglabRunner(OnPolicyRunner):
@@ -77,7 +95,7 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(env_cfg.seed)
         self.env = VelocityEnv(env_cfg)
-        with contextlib.redirect_stdout(io.StringIO()):
+        with _quiet():
             self.runner = LeglabRunner(self.env, ppo.to_rsl_rl(), log_dir=str(self.run_dir), device="cpu")
         self.quiet = quiet
         # rsl_rl stores a git diff of the repository holding rsl_rl itself; for us that is the venv's, noise
@@ -153,15 +171,14 @@ class Trainer:
         original = logger.log
 
         def log(it, start_it, total_it, collect_time, learn_time, **kw):
-            with contextlib.redirect_stdout(io.StringIO()):
-                original(
-                    it=it,
-                    start_it=start_it,
-                    total_it=total_it,
-                    collect_time=collect_time,
-                    learn_time=learn_time,
-                    **kw,
-                )
+            original(
+                it=it,
+                start_it=start_it,
+                total_it=total_it,
+                collect_time=collect_time,
+                learn_time=learn_time,
+                **kw,
+            )
             self._after_iteration(it, collect_time + learn_time, logger, kw.get("loss_dict") or {})
 
         logger.log = log
