@@ -262,9 +262,11 @@ class Viewer:
 
     def _command_cb(self, st: ClientState, label: str):
         def cb(event) -> None:
-            if st.syncing:
-                return
             handle = st.handles[label]
+            # the stream loop refreshes the controls from the sim (another thread): skip only the events of
+            # that refresh itself, never a user's change that arrives meanwhile
+            if st.syncing and self._shows_sim_value(st, label, handle.value):
+                return
             st.last_user_change = time.perf_counter()
 
             def reply(applied) -> None:
@@ -280,6 +282,10 @@ class Viewer:
             self.lab.queue.put(Change("command", self._targets(st), label, handle.value, reply))
 
         return cb
+
+    def _shows_sim_value(self, st: ClientState, label: str, value) -> bool:
+        v = self.lab.env.command.value(int(self.lab.stream.worlds[st.world]), label)
+        return v == value if isinstance(v, str) else abs(float(value) - v) < 1e-3
 
     def _sync_commands(self, st: ClientState) -> None:
         """Show the selected world's current command in this page's sliders."""
