@@ -73,8 +73,7 @@ class Train:
         cfg.validate()
         get_method(self.method)
         name = self.action if self.method == "inl" else self.method
-        gait = "gaits" if self.gaits else self.gait
-        run_dir = self.run_dir or default_run_dir(self.robot, gait, name)
+        run_dir = self.run_dir or default_run_dir(self.robot, cfg.gait_label, name)
         minutes = self.minutes if self.iterations is None and self.minutes is not None else None
         if self.iterations is None and minutes is None:
             minutes = 3.0

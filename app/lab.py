@@ -71,8 +71,7 @@ class Lab:
         """(title, body) for the viewer to show in every page"""
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
-            gait = "gaits" if cfg.commands.gaits else cfg.gait
-            self.run_dir = self.runs_root / f"lab_{cfg.robot}_{gait}_{cfg.action.kind}"
+            self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait_label}_{cfg.action.kind}"
             self.trainer = Trainer(
                 cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record, num_shown=num_shown
             )

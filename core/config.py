@@ -122,6 +122,11 @@ class EnvCfg:
     action: ActionCfg = field(default_factory=ActionCfg)
     rewards: RewardCfg = field(default_factory=RewardCfg)
 
+    @property
+    def gait_label(self) -> str:
+        """The gait part of a run folder's name: the gait, or "gaits" for a gait-conditioned policy."""
+        return "gaits" if self.commands.gaits else self.gait
+
     def validate(self) -> None:
         from ..robots import get_robot
         from .gaits import get_gait
