@@ -4,6 +4,8 @@ The lab trains (the default task) and streams 16 worlds while a real page with s
 - `page_fps`: requestAnimationFrame callbacks per second over a few seconds;
 - `slider_p50_ms`, `slider_p95_ms`: from typing a new `vx` into the page to the sim's command array
   holding it (polled in this process);
+- `queue_p50_ms`, `queue_p95_ms`: the part of it a change waited in the lab's queue for the sim thread
+  (the rest is chromium, the websocket and viser's callback);
 - `viewer_fps`: scene updates per second the server sent meanwhile.
 """
 
@@ -82,6 +84,7 @@ def browser_bench(
             box, world = _vx_box(page), int(lab.stream.worlds[0])
             rng = np.random.default_rng(0)
             latencies = []
+            n_applied = len(lab.apply_latency)
             for v in np.round(rng.uniform(-0.9, 0.9, changes), 2):
                 box.fill(str(v))
                 t1 = time.perf_counter()
@@ -92,6 +95,7 @@ def browser_bench(
                     time.sleep(0.0005)
                 latencies.append(time.perf_counter() - t1)
                 time.sleep(0.1)
+            queued = 1e3 * np.array(lab.apply_latency[n_applied:])
         finally:
             browser.close()
             viewer.stop()
@@ -107,4 +111,6 @@ def browser_bench(
         "slider_p50_ms": float(np.percentile(ms, 50)),
         "slider_p95_ms": float(np.percentile(ms, 95)),
         "slider_changes": changes,
+        "queue_p50_ms": float(np.percentile(queued, 50)) if len(queued) else float("nan"),
+        "queue_p95_ms": float(np.percentile(queued, 95)) if len(queued) else float("nan"),
     }

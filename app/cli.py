@@ -157,7 +157,8 @@ class Bench:
             print(
                 f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "
                 f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
-                f"p95 {res['slider_p95_ms']:.0f} ms"
+                f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
+                f"p95 {res['queue_p95_ms']:.0f} ms)"
             )
             if self.json:
                 print(json.dumps(res))

@@ -84,6 +84,8 @@ class ClientState:
     path_handle: object = None
     camera_placed: bool = False
     last_user_change: float = 0.0
+    synced: dict = field(default_factory=dict)
+    """the sim's command values as the last refresh saw them, per label"""
 
 
 class Viewer:
@@ -209,7 +211,7 @@ class Viewer:
                 h[ctl.label].on_update(self._command_cb(st, ctl.label))
             h["apply to all"] = gui.add_checkbox("apply to all", False)
             h["vx actual"] = gui.add_number("vx actual", 0.0, step=0.01, disabled=True)
-        self._sync_commands(st)
+        self._sync_commands(st, force=True)
         TrainingPanel(self, st).build()
         st.plots = Plots(gui, self.reward_names)
         self.tsne.build(gui, st.client)
@@ -226,7 +228,7 @@ class Viewer:
         def _(_):
             st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
             if self.replay is None:
-                self._sync_commands(st)
+                self._sync_commands(st, force=True)
 
         @h["camera follow"].on_update
         def _(_):
@@ -287,14 +289,22 @@ class Viewer:
         v = self.lab.env.command.value(int(self.lab.stream.worlds[st.world]), label)
         return v == value if isinstance(v, str) else abs(float(value) - v) < 1e-3
 
-    def _sync_commands(self, st: ClientState) -> None:
-        """Show the selected world's current command in this page's sliders."""
+    def _sync_commands(self, st: ClientState, force: bool = False) -> None:
+        """Show the selected world's command in this page's sliders where the sim's value has changed.
+
+        A control is written only when the sim's value moved since the last refresh (a resample, a change
+        applied): writing an unchanged one raced a user's edit that viser had taken in but not yet passed to
+        our callback, and put the old value back (the first vx change of `bench --browser` was lost so).
+        """
         w = int(self.lab.stream.worlds[st.world])
         st.syncing = True
         try:
             for label in (*COMMAND_LABELS, "gait"):
                 v = self.lab.env.command.value(w, label)
-                st.handles[label].value = v if isinstance(v, str) else round(v, 4)
+                v = v if isinstance(v, str) else round(v, 4)
+                if force or st.synced.get(label) != v:
+                    st.synced[label] = v
+                    st.handles[label].value = v
         finally:
             st.syncing = False
 
@@ -306,7 +316,8 @@ class Viewer:
 
     def stop(self) -> None:
         self._stop.set()
-        self.thread.join(timeout=5)
+        if self.thread.is_alive():
+            self.thread.join(timeout=5)
         if self.replay is not None:
             self.replay.stop()
         else:
