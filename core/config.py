@@ -38,12 +38,20 @@ class ActionCfg:
     """scale of the joint action [rad per unit]"""
     period: float = 0.5
     """nominal gait period T [s] (2 Hz)"""
+    gait_periods: dict[str, float] = field(default_factory=lambda: {"step": 0.8})
+    """per-gait overrides of `period` [s]. Step swings one foot at a time for a quarter cycle, 125 ms at
+    0.5 s, and its feet missed the schedule (6.1 M steps, seed 0: contact match 0.797 at 0.5 s, 0.887 at
+    0.8 s, with survival 1.0 both)"""
     amplitude: float = 0.25
     """nominal feedforward thigh flexion at peak swing [rad]"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (feet leave the ground about 0.1 cycle late; a lead of 0.06 moved lift-off earlier but made landings
     late, and lowered the 4-foot contact match in one 3-minute run, 0.70 vs 0.76, so it is off)"""
+
+    def period_for(self, gait: str) -> float:
+        """The nominal period [s] of `gait`; the period command scales it."""
+        return float(self.gait_periods.get(gait, self.period))
 
 
 @dataclass
@@ -133,8 +141,11 @@ class EnvCfg:
         from .terrain import get_terrain
 
         get_robot(self.robot)
-        for g in (self.gait, *self.commands.gaits):
+        for g in (self.gait, *self.commands.gaits, *self.action.gait_periods):
             get_gait(g)
+        bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
+        if not self.action.period > 0 or bad:
+            raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
         get_terrain(self.terrain)
         if self.action.kind not in ACTIONS:
             raise ValueError(f"unknown action {self.action.kind!r}; valid actions: {', '.join(ACTIONS)}")
@@ -148,7 +159,8 @@ class EnvCfg:
     def from_dict(d: dict) -> EnvCfg:
         d = dict(d)
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
-        act = ActionCfg(**d.pop("action"))
+        # a run saved before per-gait periods played every gait at `period`
+        act = ActionCfg(**({"gait_periods": {}} | d.pop("action")))
         rew = RewardCfg(**d.pop("rewards"))
         d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
         return EnvCfg(**d, commands=cmd, action=act, rewards=rew)

@@ -51,6 +51,8 @@ class VelocityEnv(VecEnv):
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
         self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.rng)
         self.gait_offsets, self.gait_duty = gaits.gait_tables()
+        self.gait_period = np.array([self.cfg.action.period_for(g) for g in gaits.GAIT_NAMES], np.float32)
+        """nominal period of each gait [s], indexed like the gait tables"""
 
         m = self.sim.model
         self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
@@ -122,7 +124,7 @@ class VelocityEnv(VecEnv):
 
     @property
     def period(self) -> np.ndarray:
-        return self.cfg.action.period * self.command.period_scale
+        return self.gait_period[self.command.gait_idx] * self.command.period_scale
 
     def _compute_phase(self) -> None:
         g = self.command.gait_idx

@@ -252,3 +252,22 @@ def test_a_gait_conditioned_task_draws_each_world_a_gait_and_rewards_it_by_that_
         bad = EnvCfg(num_envs=2)
         bad.commands.gaits = ("trot", "gallop")
         VelocityEnv(bad)
+
+
+def test_each_gait_cycles_at_its_own_period_and_old_runs_keep_theirs():
+    env = VelocityEnv(EnvCfg(num_envs=2, gait="trot"))
+    env.command.apply(np.array([1]), "gait", "step")
+    env.command.apply(np.array([0, 1]), "period", 1.2)
+    assert env.period == pytest.approx([0.5 * 1.2, 0.8 * 1.2])  # step's nominal period is 0.8 s
+    c0 = env.clock.copy()
+    for _ in range(10):
+        env.step(torch.zeros(2, 12))
+    cycles = np.mod(env.clock - c0, 1.0)
+    assert cycles == pytest.approx(10 * env.dt / env.period, abs=1e-4)
+    old = EnvCfg().to_dict()
+    del old["action"]["gait_periods"]  # a run saved before the field: every gait at `period`
+    assert EnvCfg.from_dict(old).action.period_for("step") == 0.5
+    bad = EnvCfg(num_envs=2)
+    bad.action.gait_periods = {"step": 0.0}
+    with pytest.raises(ValueError, match="positive"):
+        VelocityEnv(bad)
