@@ -132,12 +132,29 @@ def _fmt(v, digits: int = 3) -> str:
     return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
 
 
+def _gait_overrides() -> str:
+    """The per-gait settings a run trains with today (the defaults of `EnvCfg`)."""
+    from ..core.config import EnvCfg
+
+    cfg = EnvCfg()
+    weights = "; ".join(
+        f"{g} " + ", ".join(f"{k} {v:g}" for k, v in w.items()) for g, w in cfg.rewards.gait_weights.items()
+    )
+    periods = ", ".join(f"{g} {t:g} s" for g, t in cfg.action.gait_periods.items())
+    base = cfg.rewards.weights.get("gait_contact", 0.0)
+    return (
+        f" Per-gait reward weights (`RewardCfg.gait_weights`, trot keeps gait_contact {base:g}): {weights}."
+        f" Nominal periods: {cfg.action.period:g} s, except {periods} (`ActionCfg.gait_periods`)."
+    )
+
+
 def write_readme(summary: dict, out: Path) -> None:
     p, c = summary["plan"], summary["inl_vs_iml"]
     lines = [
         "# Gaits, motion adaption, INL vs IML (seeds 000 and 001)",
         "",
-        f"Made by `{summary['command']}` on {summary['cores']} CPU cores in {summary['wall_s'] / 60:.1f} min"
+        f"Made by `{summary['command']}` on {summary['cores']} CPU cores; its last invocation trained"
+        f" {summary.get('trained_now', '?')} run(s) and took {summary['wall_s'] / 60:.1f} min"
         + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else ".")
         + (
             f" Training took {summary['train_wall_s'] / 60:.1f} min in all, summed over the runs"
@@ -154,10 +171,11 @@ def write_readme(summary: dict, out: Path) -> None:
         )
         + (
             f" The other gaits train {p['gait_factor']}× as long ({p['gait_factor'] * p['steps_per_run'] / 1e6:.2f} M"
-            " env steps), with the gait-contact reward at 2.0 instead of trot's 0.5 (`RewardCfg.gait_weights`)."
+            " env steps)."
             if p.get("gait_factor", 1) > 1
             else ""
-        ),
+        )
+        + _gait_overrides(),
         "",
         "## INL vs IML on trot",
         "",
@@ -197,7 +215,9 @@ def write_readme(summary: dict, out: Path) -> None:
             ]
     lines += ["", "![learning curves](learning_curves.png)", "", "## The gait set (INL, seed 0)", ""]
     lines += [
-        "Under the gait's target command (0.5 m/s; step at 0 m/s). Targets: contact match ≥ 0.8, survival ≥ 0.95.",
+        "Under the gait's target command (0.5 m/s; step at 0 m/s). Targets: contact match ≥ 0.8, survival ≥ 0.95."
+        " Steps to target: until vx error ≤ 0.1 under that command; at 0 m/s a robot that stands meets it at once,"
+        " so step's figure says nothing about its gait.",
         "",
     ]
     lines += [
