@@ -44,6 +44,24 @@ def _vx_box(page):
     raise RuntimeError("the page has no `vx` control")
 
 
+def steer_first(box, lab, world: int, value: float = 0.0, tries: int = 3) -> None:
+    """Set `vx` once, untimed, so that `world` is held: its command no longer resamples.
+
+    A resample of an unsteered world refreshes the page's box; one that lands between typing and Enter
+    replaces the typed text (viser re-renders the control), and that change is lost. A person sees it and
+    types again; so does this, at most `tries` times.
+    """
+    for _ in range(tries):
+        box.fill(str(value))
+        box.press("Enter")
+        deadline = time.perf_counter() + 3.0
+        while time.perf_counter() < deadline:
+            if lab.env.command.held[world] and abs(float(lab.env.command.cmd[world, 0]) - value) < 1e-3:
+                return
+            time.sleep(0.01)
+    raise RuntimeError(f"vx={value} never reached the sim in {tries} tries")
+
+
 def browser_bench(
     cfg: EnvCfg,
     shown: int = 16,
@@ -82,6 +100,7 @@ def browser_bench(
             page_fps = float(page.evaluate(FPS_JS, int(seconds * 1000)))
             viewer_fps = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
             box, world = _vx_box(page), int(lab.stream.worlds[0])
+            steer_first(box, lab, world)
             rng = np.random.default_rng(0)
             latencies = []
             n_applied = len(lab.apply_latency)

@@ -6,7 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from leglab.app.bench_browser import CHROMIUM, FLAGS
+from leglab.app.bench_browser import CHROMIUM, FLAGS, steer_first
 from leglab.app.lab import Lab
 from leglab.app.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
@@ -98,6 +98,7 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
     lab, viewer, page = lab_page
     box = number_input(page, "vx")
     world = int(lab.stream.worlds[0])
+    steer_first(box, lab, world)  # held from here on: no resample refreshes the box under the typing
     latencies = []
     for v in (0.8, -0.6, 0.3, 0.9, -0.2, 0.45, 0.7, -0.9, 0.1, 0.6):
         box.fill(str(v))
