@@ -35,8 +35,6 @@ AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
 TARGET_VX_ERROR = 0.1
 SEED001_STEPS = 65e6
-CONDITIONED = "gaits"
-"""the gait name of the report's gait-conditioned run: one policy, the gait drawn per world"""
 
 
 @dataclass
@@ -127,18 +125,18 @@ class RunSpec:
     iterations: int
     factor: int = 1
     """its budget over the plan's INL budget (part of its name: a longer run is another run)"""
+    gaits: tuple[str, ...] = ()
+    """a gait-conditioned run's gaits, drawn per world; its learning curve is judged at `gait`"""
 
     @property
     def name(self) -> str:
-        return f"{self.method}_{self.gait}_s{self.seed}" + (f"_x{self.factor}" if self.factor > 1 else "")
+        label = "gaits" if self.gaits else self.gait  # as EnvCfg.gait_label names it
+        return f"{self.method}_{label}_s{self.seed}" + (f"_x{self.factor}" if self.factor > 1 else "")
 
 
 def target_command(gait: str) -> EvalCommand:
-    """The command a gait is judged under: 0.5 m/s forward, stepping in place at 0 m/s (the gait-conditioned
-    policy's learning curve: trotting)."""
-    if gait == CONDITIONED:
-        return EvalCommand(vx=0.5, gait="trot")
-    return EvalCommand(vx=0.0 if gait == "step" else 0.5)
+    """The command a gait is judged under: 0.5 m/s forward, stepping in place at 0 m/s."""
+    return EvalCommand(vx=0.0 if gait == "step" else 0.5, gait=gait)
 
 
 def plan_runs(plan: ReportPlan) -> list[RunSpec]:
@@ -154,7 +152,7 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
     ]
     if "inl" in plan.methods and len(plan.gaits) > 1:
         k = plan.conditioned_factor
-        runs.append(RunSpec("inl", CONDITIONED, 0, plan.iterations * k, k))
+        runs.append(RunSpec("inl", "trot", 0, plan.iterations * k, k, gaits=plan.gaits))
     return runs
 
 
@@ -165,11 +163,8 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     if (run_dir / "done.json").exists():
         print(f"  {spec.name}: finished earlier, kept", flush=True)
         return
-    cfg = EnvCfg(
-        gait="trot" if spec.gait == CONDITIONED else spec.gait, num_envs=plan.num_envs, seed=spec.seed
-    )
-    if spec.gait == CONDITIONED:
-        cfg.commands.gaits = plan.gaits
+    cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
+    cfg.commands.gaits = spec.gaits
     ppo = PPOCfg(save_interval=plan.save_interval)
     curriculum = curriculum_for(spec.method, spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
@@ -285,7 +280,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
     per_seed: dict[str, dict[str, list]] = {}
     for s in specs:
-        if s.gait == CONDITIONED:
+        if s.gaits:
             continue
         per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(curves[s.name]))
     summary_steps = {
@@ -304,7 +299,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         def ev(key: str, c: EvalCommand, rd=run_dir, cache=cache) -> dict:
             return _brief(cache.get(key, lambda: evaluate(rd, c, plan.eval_seconds, plan.eval_envs)))
 
-        if s.gait == CONDITIONED:
+        if s.gaits:
             conditioned = {g: ev(f"gait/{g}", _with(target_command(g), gait=g)) for g in plan.gaits}
             continue
         cmd = target_command(s.gait)
