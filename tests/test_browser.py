@@ -99,6 +99,7 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
     box = number_input(page, "vx")
     world = int(lab.stream.worlds[0])
     steer_first(box, lab, world)  # held from here on: no resample refreshes the box under the typing
+    n_applied = len(lab.apply_latency)
     latencies = []
     for v in (0.8, -0.6, 0.3, 0.9, -0.2, 0.45, 0.7, -0.9, 0.1, 0.6):
         box.fill(str(v))
@@ -113,6 +114,7 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
     with capsys.disabled():
         print(
             f"\nvx slider → sim command latency: median {1e3 * np.median(latencies):.0f} ms, p95 {1e3 * p95:.0f} ms"
+            f" (in the lab's queue: p95 {1e3 * np.percentile(lab.apply_latency[n_applied:], 95):.0f} ms)"
         )
     # timing is reported, not enforced, here (a loaded CI machine); this bound only catches a stalled queue
     assert p95 < 2.0
