@@ -36,12 +36,27 @@ FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
                    else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
 
 
-def _vx_box(page):
-    for lab in page.locator("label", has_text="vx").all():
-        if lab.inner_text().strip() == "vx":
-            row = lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
-            return row.locator("input:not([type=checkbox])").last
-    raise RuntimeError("the page has no `vx` control")
+def control_row(page, label: str):
+    """The row of the viser control labelled `label` (found through its <label>)."""
+    for lab in page.locator("label", has_text=label).all():
+        if lab.inner_text().strip() == label:
+            return lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
+    raise RuntimeError(f"the page has no control labelled {label!r}")
+
+
+def number_input(page, label: str):
+    """The number box beside a viser slider."""
+    return control_row(page, label).locator("input:not([type=checkbox])").last
+
+
+def reaches_vx(lab, world: int, value: float, timeout: float) -> bool:
+    """Poll the sim until `world` is commanded vx = `value`; False after `timeout` seconds."""
+    deadline = time.perf_counter() + timeout
+    while abs(float(lab.env.command.cmd[world, 0]) - value) > 1e-3:
+        if time.perf_counter() > deadline:
+            return False
+        time.sleep(0.0005)
+    return True
 
 
 def steer_first(box, lab, world: int, value: float = 0.0, tries: int = 3) -> None:
@@ -54,11 +69,8 @@ def steer_first(box, lab, world: int, value: float = 0.0, tries: int = 3) -> Non
     for _ in range(tries):
         box.fill(str(value))
         box.press("Enter")
-        deadline = time.perf_counter() + 3.0
-        while time.perf_counter() < deadline:
-            if lab.env.command.held[world] and abs(float(lab.env.command.cmd[world, 0]) - value) < 1e-3:
-                return
-            time.sleep(0.01)
+        if reaches_vx(lab, world, value, 3.0) and lab.env.command.held[world]:
+            return
     raise RuntimeError(f"vx={value} never reached the sim in {tries} tries")
 
 
@@ -99,7 +111,7 @@ def browser_bench(
             f0, t0 = viewer.frames_shown, time.perf_counter()
             page_fps = float(page.evaluate(FPS_JS, int(seconds * 1000)))
             viewer_fps = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
-            box, world = _vx_box(page), int(lab.stream.worlds[0])
+            box, world = number_input(page, "vx"), int(lab.stream.worlds[0])
             steer_first(box, lab, world)
             rng = np.random.default_rng(0)
             latencies = []
@@ -108,10 +120,8 @@ def browser_bench(
                 box.fill(str(v))
                 t1 = time.perf_counter()
                 box.press("Enter")
-                while abs(float(lab.env.command.cmd[world, 0]) - v) > 1e-3:
-                    if time.perf_counter() - t1 > 10:
-                        raise RuntimeError(f"vx={v} never reached the sim")
-                    time.sleep(0.0005)
+                if not reaches_vx(lab, world, v, 10.0):
+                    raise RuntimeError(f"vx={v} never reached the sim")
                 latencies.append(time.perf_counter() - t1)
                 time.sleep(0.1)
             queued = 1e3 * np.array(lab.apply_latency[n_applied:])

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import EnvCfg
+from ..core.config import EnvCfg, gait_label
 from ..core.gaits import get_gait
 from ..core.terrain import TERRAINS
 from ..policies.checkpoints import list_checkpoints
@@ -130,8 +130,9 @@ class RunSpec:
 
     @property
     def name(self) -> str:
-        label = "gaits" if self.gaits else self.gait  # as EnvCfg.gait_label names it
-        return f"{self.method}_{label}_s{self.seed}" + (f"_x{self.factor}" if self.factor > 1 else "")
+        return f"{self.method}_{gait_label(self.gait, self.gaits)}_s{self.seed}" + (
+            f"_x{self.factor}" if self.factor > 1 else ""
+        )
 
 
 def target_command(gait: str) -> EvalCommand:
@@ -300,7 +301,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
             return _brief(cache.get(key, lambda: evaluate(rd, c, plan.eval_seconds, plan.eval_envs)))
 
         if s.gaits:
-            conditioned = {g: ev(f"gait/{g}", _with(target_command(g), gait=g)) for g in plan.gaits}
+            conditioned = {g: ev(f"gait/{g}", target_command(g)) for g in plan.gaits}
             continue
         cmd = target_command(s.gait)
 

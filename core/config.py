@@ -102,6 +102,11 @@ class RewardCfg:
         return self.weights | self.gait_weights.get(gait, {})
 
 
+def gait_label(gait: str, gaits: tuple[str, ...]) -> str:
+    """The gait part of a run's name: the gait, or "gaits" for a gait-conditioned policy."""
+    return "gaits" if gaits else gait
+
+
 @dataclass
 class EnvCfg:
     robot: str = "quadruped"
@@ -132,8 +137,7 @@ class EnvCfg:
 
     @property
     def gait_label(self) -> str:
-        """The gait part of a run folder's name: the gait, or "gaits" for a gait-conditioned policy."""
-        return "gaits" if self.commands.gaits else self.gait
+        return gait_label(self.gait, self.commands.gaits)
 
     def validate(self) -> None:
         from ..robots import get_robot

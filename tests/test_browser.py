@@ -6,7 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from leglab.app.bench_browser import CHROMIUM, FLAGS, steer_first
+from leglab.app.bench_browser import CHROMIUM, FLAGS, control_row, number_input, reaches_vx, steer_first
 from leglab.app.lab import Lab
 from leglab.app.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
@@ -68,19 +68,6 @@ def browser_of(page):
     return page.context.browser
 
 
-def control_row(page, label: str):
-    """The row of the viser control labelled `label` (found through its <label>)."""
-    for lab in page.locator("label", has_text=label).all():
-        if lab.inner_text().strip() == label:
-            return lab.locator("xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
-    raise AssertionError(f"no control labelled {label!r}")
-
-
-def number_input(page, label: str):
-    """The number box beside a viser slider."""
-    return control_row(page, label).locator("input:not([type=checkbox])").last
-
-
 def test_page_shows_webgl_canvas_and_every_label(lab_page):
     _, _, page = lab_page
     assert page.locator("canvas").count() >= 1
@@ -105,10 +92,7 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
         box.fill(str(v))
         t0 = time.perf_counter()
         box.press("Enter")
-        deadline = t0 + 10.0
-        while abs(float(lab.env.command.cmd[world, 0]) - v) > 1e-3:
-            assert time.perf_counter() < deadline, f"vx={v} never reached the sim"
-            time.sleep(0.001)
+        assert reaches_vx(lab, world, v, 10.0), f"vx={v} never reached the sim"
         latencies.append(time.perf_counter() - t0)
     p95 = float(np.percentile(latencies, 95))
     with capsys.disabled():
