@@ -6,7 +6,8 @@ The lab trains (the default task) and streams 16 worlds while a real page with s
   holding it (polled in this process);
 - `queue_p50_ms`, `queue_p95_ms`: the part of it a change waited in the lab's queue for the sim thread
   (the rest is chromium, the websocket and viser's callback);
-- `viewer_fps`: scene updates per second the server sent meanwhile.
+- `viewer_fps`: scene updates per second the server sent meanwhile;
+- `draw_calls_per_frame`, `vertices_per_frame`: what each page frame asks of the software renderer.
 """
 
 from __future__ import annotations
@@ -36,6 +37,34 @@ FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
                    else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
 
 
+DRAW_COUNTER_JS = """(() => { const c = window.__leglabDraws = {calls: 0, indices: 0};
+  for (const P of [WebGLRenderingContext.prototype, WebGL2RenderingContext.prototype]) {
+    const de = P.drawElements, di = P.drawElementsInstanced, da = P.drawArrays, dai = P.drawArraysInstanced;
+    P.drawElements = function (m, n, t, o) { c.calls++; c.indices += n; return de.call(this, m, n, t, o); };
+    P.drawElementsInstanced = function (m, n, t, o, k) { c.calls++; c.indices += n * k; return di.call(this, m, n, t, o, k); };
+    P.drawArrays = function (m, f, n) { c.calls++; c.indices += n; return da.call(this, m, f, n); };
+    P.drawArraysInstanced = function (m, f, n, k) { c.calls++; c.indices += n * k; return dai.call(this, m, f, n, k); };
+  } })()"""
+"""counts the page's WebGL draw calls and the vertices they submit (instances included), as the renderer's
+cost driver: SwiftShader shades every submitted vertex on the CPU"""
+
+
+WARMUP_S = 8.0
+"""seconds the page runs before it is measured"""
+MAIN_THREAD = {
+    "script": "ScriptDuration",
+    "layout": "LayoutDuration",
+    "style": "RecalcStyleDuration",
+    "tasks": "TaskDuration",
+}
+"""chromium's own counters of the page's main thread: the share of wall time each took"""
+
+
+def _metrics(cdp) -> dict[str, float]:
+    m = {x["name"]: x["value"] for x in cdp.send("Performance.getMetrics")["metrics"]}
+    return {"Timestamp": m["Timestamp"], **{k: m[v] for k, v in MAIN_THREAD.items()}}
+
+
 def control_row(page, label: str):
     """The row of the viser control labelled `label` (found through its <label>)."""
     for lab in page.locator("label", has_text=label).all():
@@ -57,6 +86,24 @@ def reaches_vx(lab, world: int, value: float, timeout: float) -> bool:
             return False
         time.sleep(0.0005)
     return True
+
+
+def overview_camera(page, viewer, timeout: float = 10.0) -> None:
+    """Stop following a world and look at all shown worlds from above and behind (a fixed view).
+
+    A followed world walks past the others, and the number of robots in view (so the page's work) would
+    change from run to run.
+    """
+    control_row(page, "camera follow").locator("input[type=checkbox]").uncheck()
+    deadline = time.perf_counter() + timeout
+    while any(st.follow for st in list(viewer.clients.values())):
+        if time.perf_counter() > deadline:
+            raise RuntimeError("the page's camera follow never turned off")
+        time.sleep(0.01)
+    half = float(np.abs(viewer.offsets[:, :2]).max())
+    for client in viewer.server.get_clients().values():
+        client.camera.position = (-half - 3.0, -half - 3.0, half + 2.5)  # before look_at: it moves look_at
+        client.camera.look_at = (0.0, 0.0, 0.0)
 
 
 def steer_first(box, lab, world: int, value: float = 0.0, tries: int = 3) -> None:
@@ -103,13 +150,25 @@ def browser_bench(
         browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
+            page.add_init_script(DRAW_COUNTER_JS)
             # viser's own render-scale option: ?fixedDpr=0.5 draws the 3D view at half resolution
             page.goto(viewer.url + (f"/?fixedDpr={fixed_dpr}" if fixed_dpr else ""))
             page.wait_for_selector("canvas", timeout=120_000)
             page.get_by_text("vx actual").wait_for(timeout=120_000)
-            time.sleep(2.0)  # past the first frames and the first PPO iteration
+            overview_camera(page, viewer)
+            # past the first PPO iteration, and long enough for viser's adaptive render scale to settle
+            # (it steps once per 2.5 s of slow frames, down to 0.75× the device pixel ratio)
+            time.sleep(WARMUP_S)
             f0, t0 = viewer.frames_shown, time.perf_counter()
+            page.evaluate("() => { __leglabDraws.calls = 0; __leglabDraws.indices = 0; }")
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Performance.enable")
+            m0 = _metrics(cdp)
             page_fps = float(page.evaluate(FPS_JS, int(seconds * 1000)))
+            m1 = _metrics(cdp)
+            draws = page.evaluate("() => __leglabDraws")
+            busy = {k: (m1[k] - m0[k]) / (m1["Timestamp"] - m0["Timestamp"]) for k in MAIN_THREAD}
+            frames = max(page_fps * seconds, 1.0)
             viewer_fps = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
             box, world = number_input(page, "vx"), int(lab.stream.worlds[0])
             steer_first(box, lab, world)
@@ -133,10 +192,14 @@ def browser_bench(
     return {
         "mode": "play" if run_dir is not None else "train",
         "fixed_dpr": fixed_dpr,
+        "camera": "overview of all shown worlds",
         "shown": shown,
         "num_envs": cfg.num_envs,
         "page_fps": page_fps,
         "viewer_fps": viewer_fps,
+        **{f"main_{k}": v for k, v in busy.items()},
+        "draw_calls_per_frame": draws["calls"] / frames,
+        "vertices_per_frame": draws["indices"] / frames,
         "slider_p50_ms": float(np.percentile(ms, 50)),
         "slider_p95_ms": float(np.percentile(ms, 95)),
         "slider_changes": changes,

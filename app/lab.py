@@ -78,9 +78,12 @@ class Lab:
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
             self.latents = self.trainer.latents
-            # the PPO update runs no env steps for a few hundred ms; it calls the actor once per
-            # mini-batch, and the sim thread applies queued changes there too
-            self.trainer.runner.alg.actor.register_forward_pre_hook(lambda module, args: self._drain())
+            # the PPO update runs no env steps for a few hundred ms: the sim thread applies queued
+            # changes at each mini-batch's actor and critic forward and after each optimizer step too
+            alg = self.trainer.runner.alg
+            for net in (alg.actor, alg.critic):
+                net.register_forward_pre_hook(lambda module, args: self._drain())
+            alg.optimizer.register_step_post_hook(lambda opt, args, kwargs: self._drain())
         else:
             self.run_dir = Path(run_dir)
             cfg = run_env_cfg(self.run_dir)
@@ -120,6 +123,16 @@ class Lab:
         self._play()
 
     def _play(self) -> None:
+        # one small forward per step: a second intra-op thread spins between ops and took 44% of a core
+        # (11% with one), time the page's software renderer on the same cores needs (measured, 16 worlds)
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            self._play_loop()
+        finally:
+            torch.set_num_threads(threads)
+
+    def _play_loop(self) -> None:
         obs = self.env.get_observations()
         while not self.stop.is_set():
             t0 = time.perf_counter()

@@ -13,7 +13,6 @@ import warnings
 from collections import deque
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 import viser
 from mjviser import ViserMujocoScene
@@ -21,7 +20,7 @@ from mjviser import ViserMujocoScene
 from ..core.env import yaw_of
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
 from ..core.playout import PlayoutBuffer
-from ..robots import RobotCfg
+from .display import add_ground, display_model
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
 
@@ -35,22 +34,6 @@ PANEL_HZ = 5.0
 robots at 30 Hz, 9 fps without plots and trails, 3 fps with plots at 10 Hz)"""
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
-
-
-def display_model(robot: RobotCfg) -> mujoco.MjModel:
-    """The robot as the page draws it: the same bodies and joints, capsules as cylinders, sites hidden.
-
-    mjviser tessellates a capsule into 4096 triangles and draws group-0 sites even when transparent: the
-    16-robot scene was 330k triangles (290k of them invisible sensor sites) and rendered at ~2 fps in
-    chromium's software WebGL (measured). A 128-triangle cylinder looks nearly the same as the capsule.
-    """
-    spec = mujoco.MjSpec.from_file(str(robot.mjcf))
-    for g in spec.geoms:
-        if g.type == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-    for site in spec.sites:
-        site.group = 5  # a group mjviser hides by default; the sites stay for the trails' kinematics
-    return spec.compile()
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -126,11 +109,15 @@ class Viewer:
         # shadows and the environment map cost a software-WebGL page (measured 0.8 → 26 fps, 16 robots)
         self.server.scene.configure_default_lights(True, cast_shadow=False)
         self.server.scene.configure_environment_map(None)
+        add_ground(self.server)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
         self.offsets = display_offsets(k)
         self.kin = Kinematics(model, robot.foot_sites, self.offsets)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
         self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
+        """(K, 3) base positions at the trail rate, drawn as lines"""
+        self.foot_trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
+        """(K, 4, 3) foot positions at the stream rate, drawn as dots: swing arcs and footholds show"""
         self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
         """frames at the trail rate, for the commanded-vs-actual path"""
         self.clients: dict[int, ClientState] = {}
@@ -140,6 +127,10 @@ class Viewer:
         self.last_error = ""
         self.trail_handle = self.server.scene.add_line_segments(
             "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=1.5, thickness_units="screen"
+        )
+        # dots, not lines: a software-WebGL page drew 1120 trail segments at 9.6 fps, none at 15.4 (measured)
+        self.foot_handle = self.server.scene.add_point_cloud(
+            "/foot_trails", np.zeros((1, 3)), (60, 110, 200), point_size=0.012, point_shape="circle"
         )
         self.tsne = TsnePanel(lab.tsne) if lab is not None else None
         if lab is not None and lab.recorder is not None:  # t-SNE snapshots go into the recording too
@@ -355,18 +346,20 @@ class Viewer:
     def show(self, frame: Frame, plots: bool = True) -> None:
         xpos, xmat, _, feet = self.kin(frame.qpos)
         self.history.append(frame)
+        self.foot_trails.append(feet)
         if plots:  # trails and paths at the panel rate: resending them every frame stalls the page
-            self.trails.append(np.concatenate([xpos[:, 1:2], feet], axis=1))  # (K, 5, 3): base + 4 feet
+            self.trails.append(xpos[:, 1])
             self.poses.append(frame)
         with self.server.atomic():
             self.scene.update_from_arrays(xpos, xmat)
             if plots and len(self.trails) >= 2:
-                tr = np.stack(self.trails, axis=0)  # (T, K, 5, 3)
+                tr = np.stack(self.trails, axis=0)  # (T, K, 3)
                 seg = np.stack([tr[:-1], tr[1:]], axis=-2).reshape(-1, 2, 3)
                 # a reset teleports a world home: drop that jump rather than draw it across the scene
                 seg = seg[np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1) < MAX_TRAIL_STEP]
                 if len(seg):
                     self.trail_handle.points = seg.astype(np.float32)
+                self.foot_handle.points = np.stack(self.foot_trails).reshape(-1, 3).astype(np.float32)
             with self.clients_lock:
                 clients = list(self.clients.values())
             for st in clients:

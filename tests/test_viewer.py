@@ -1,10 +1,12 @@
 """The viewer's control refresh, without a browser: it must never put back a value a user just typed."""
 
+import time
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
-from leglab.app.lab import Lab
+from leglab.app.lab import Change, Lab
 from leglab.app.viewer import COMMAND_LABELS, ClientState, Viewer, free_port
 from leglab.core.config import EnvCfg
 
@@ -37,3 +39,51 @@ def test_refresh_leaves_a_users_edit_in_flight_and_shows_the_sims_changes(viewer
     viewer._sync_commands(st)
     assert st.handles["vx"].value == pytest.approx(0.3)
     assert st.handles["gait"].value == "pace"
+
+
+def test_a_change_queued_in_the_ppo_update_lands_before_the_next_env_step(tmp_path):
+    # the update runs no env steps for a few hundred ms; a change queued at its last optimizer step used to
+    # wait for the next rollout
+    lab = Lab(tmp_path, train_cfg=EnvCfg(num_envs=8), num_shown=2, record=False, train_iterations=1)
+    alg, ppo = lab.trainer.runner.alg, lab.trainer.ppo
+    steps = {"env": 0, "opt": 0}
+    lab.env.step_listeners.insert(0, lambda env: steps.__setitem__("env", steps["env"] + 1))
+    seen: dict = {}
+
+    def queue_at_last_step(opt, args, kwargs):  # a pre-hook: the lab's post-hook runs after it
+        steps["opt"] += 1
+        if steps["opt"] == ppo.num_learning_epochs * ppo.num_mini_batches:
+            seen["queued"] = steps["env"]
+            reply = lambda applied: seen.update(applied=applied, at=steps["env"])  # noqa: E731
+            lab.queue.put(Change("command", np.array([0]), "vx", 0.42, reply))
+
+    alg.optimizer.register_step_pre_hook(queue_at_last_step)
+    lab.start()
+    deadline = time.monotonic() + 120
+    while "applied" not in seen and time.monotonic() < deadline:
+        time.sleep(0.05)
+    lab.shutdown()
+    assert seen["applied"] == pytest.approx(0.42)
+    assert seen["at"] == seen["queued"], "the change waited for an env step"
+    assert lab.env.command.cmd[0, 0] == pytest.approx(0.42)
+
+
+def test_trails_show_each_worlds_base_path_and_its_foot_positions(viewer):
+    frames = []
+    viewer.lab.stream.add_sink(frames.append)
+    viewer.lab.start()
+    deadline = time.monotonic() + 60
+    while len(frames) < 30 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    viewer.lab.paused.set()
+    frames = frames[:30]
+    panel = [i % 6 == 0 or i == len(frames) - 1 for i in range(len(frames))]  # the last one redraws
+    for f, plots in zip(frames, panel, strict=True):
+        viewer.show(f, plots=plots)
+    k = viewer.num_shown
+    dots = viewer.foot_handle.points.reshape(len(frames), k, 4, 3)
+    np.testing.assert_allclose(dots[-1], viewer.kin(frames[-1].qpos)[3], atol=1e-3)  # float16 on the wire
+    segments = viewer.trail_handle.points
+    assert segments.shape == (k * (len(viewer.trails) - 1), 2, 3)
+    base = viewer.kin(frames[-1].qpos)[0][:, 1]
+    np.testing.assert_allclose(segments[-k:, 1], base, atol=1e-3)
