@@ -261,18 +261,21 @@ class Viewer:
             if st.syncing and self._shows_sim_value(st, label, handle.value):
                 return
             st.last_user_change = time.perf_counter()
+            requested = handle.value
 
             def reply(applied) -> None:
                 if isinstance(applied, Exception):
                     st.client.add_notification(
                         "command rejected", str(applied), color="red", auto_close_seconds=5
                     )
-                elif applied != handle.value:  # clamped on the server: show what the sim uses
+                # clamped on the server: show what the sim uses, unless the user has typed on since; writing
+                # then replaced their next value before its callback read it (a lost change, seen in a test)
+                elif applied != requested and handle.value == requested:
                     st.syncing = True
                     handle.value = applied
                     st.syncing = False
 
-            self.lab.queue.put(Change("command", self._targets(st), label, handle.value, reply))
+            self.lab.queue.put(Change("command", self._targets(st), label, requested, reply))
 
         return cb
 

@@ -87,3 +87,22 @@ def test_trails_show_each_worlds_base_path_and_its_foot_positions(viewer):
     assert segments.shape == (k * (len(viewer.trails) - 1), 2, 3)
     base = viewer.kin(frames[-1].qpos)[0][:, 1]
     np.testing.assert_allclose(segments[-k:, 1], base, atol=1e-3)
+
+
+def test_a_reply_never_overwrites_a_value_typed_after_its_change(viewer):
+    st = ClientState(client=None)
+    st.handles = {"vx": SimpleNamespace(value=0.3), "apply to all": SimpleNamespace(value=False)}
+    callback = viewer._command_cb(st, "vx")
+
+    callback(None)  # the page sent vx = 0.3
+    first = viewer.lab.queue.get_nowait()
+    st.handles["vx"].value = 0.45  # the user types on before the sim's reply to 0.3 comes back
+    first.reply(viewer.lab.env.command.apply(first.worlds, "vx", first.value))
+    assert st.handles["vx"].value == 0.45  # the old reply wrote 0.3 back, and the 0.45 change was lost
+
+    st.handles["vx"].value = 5.0  # out of range: the page shows what the sim clamped it to
+    callback(None)
+    clamped = viewer.lab.queue.get_nowait()
+    clamped.reply(viewer.lab.env.command.apply(clamped.worlds, "vx", clamped.value))
+    sim_vx = float(viewer.lab.env.command.cmd[clamped.worlds[0], 0])
+    assert sim_vx < 5.0 and st.handles["vx"].value == pytest.approx(sim_vx)
