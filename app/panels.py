@@ -153,9 +153,15 @@ class TrainingPanel:
         last_refresh = [time.perf_counter()]
 
         def tick():
-            h["status"].content = self.status_text()
+            # written only when changed: each write re-renders the panel, which a software-WebGL page
+            # repaints (measured: 7.3-8.1 fps with these writes at 5 Hz, 9.6 without)
+            text = self.status_text()
+            if h["status"].content != text:
+                h["status"].content = text
             s = lab.train_stats
-            h["progress"].value = 100.0 * (s.fraction_done if s and lab.mode == "train" else 1.0)
+            done = round(100.0 * (s.fraction_done if s and lab.mode == "train" else 1.0), 1)
+            if h["progress"].value != done:
+                h["progress"].value = done
             if time.perf_counter() - last_refresh[0] > 5.0:  # new checkpoints appear as training saves them
                 last_refresh[0] = time.perf_counter()
                 self.refresh_choices()
@@ -165,6 +171,8 @@ class TrainingPanel:
     def refresh_choices(self) -> None:
         h = self.st.handles
         opts = ["(none)", *self.viewer.lab.checkpoints()]
+        if tuple(h["checkpoint"].options) == tuple(opts):
+            return
         self.st.syncing = True
         h["checkpoint"].options = opts
         self.st.syncing = False
@@ -223,7 +231,7 @@ class TsnePanel:
             for lab in sorted(set(emb.labels)):
                 m = labels == lab
                 fig.add_trace(
-                    go.Scattergl(
+                    go.Scatter(  # SVG: at most 600 points, and the page keeps one WebGL context
                         x=emb.points[m, 0], y=emb.points[m, 1], mode="markers", name=lab, marker={"size": 5}
                     )
                 )
