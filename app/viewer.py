@@ -240,8 +240,11 @@ class Viewer:
 
         @h["time"].on_update
         def _(_):
-            if not st.syncing:
-                rp.seek(float(h["time"].value))
+            t = float(h["time"].value)
+            # skip only the echo of our own refresh: a seek typed while the stream thread refreshes is real
+            if st.syncing and abs(t - st.synced.get("time", -1.0)) < 1e-6:
+                return
+            rp.seek(t)
 
         @h["speed"].on_update
         def _(_):
@@ -389,7 +392,10 @@ class Viewer:
             st.plots.update(self.history, k)
             if self.replay is not None:
                 st.syncing = True
-                st.handles["time"].value = round(self.replay.t, 2)
+                t = round(self.replay.t, 2)
+                if st.synced.get("time") != t:  # a paused timeline is not rewritten under the user's typing
+                    st.synced["time"] = t
+                    st.handles["time"].value = t
                 for i, label in enumerate(COMMAND_LABELS):
                     st.handles[label].value = round(float(frame.command[k, i]), 3)
                 st.syncing = False
