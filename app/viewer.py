@@ -20,7 +20,7 @@ from mjviser import ViserMujocoScene
 from ..core.env import yaw_of
 from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, display_offsets
 from ..core.playout import PlayoutBuffer
-from .display import add_ground, display_model
+from .display import display_model, setup_scene
 from .lab import Change, Lab
 from .panels import Plots, TrainingPanel, TsnePanel
 
@@ -106,10 +106,7 @@ class Viewer:
         self.num_shown = k
         model = display_model(robot)
         self.scene = ViserMujocoScene(self.server, model, k)
-        # shadows and the environment map cost a software-WebGL page (measured 0.8 → 26 fps, 16 robots)
-        self.server.scene.configure_default_lights(True, cast_shadow=False)
-        self.server.scene.configure_environment_map(None)
-        add_ground(self.server)
+        setup_scene(self.server)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
         self.offsets = display_offsets(k)
         self.kin = Kinematics(model, robot.foot_sites, self.offsets)
