@@ -46,9 +46,9 @@ def display_model(robot: RobotCfg) -> mujoco.MjModel:
     `add_ground` instead. Geoms of one shape and size share one mesh, so mjviser batches the four legs
     into one draw call per part, as it does for primitives.
     """
-    # the compiled model gives each geom's resolved size and frame (a capsule's fromto, class defaults)
-    full = mujoco.MjModel.from_xml_path(str(robot.mjcf))
     spec = mujoco.MjSpec.from_file(str(robot.mjcf))
+    # compiled once as written, for each geom's resolved size and frame (a capsule's fromto, class defaults)
+    full = spec.compile()
     planes, meshes = [], set()
     for i, g in enumerate(spec.geoms):
         kind = int(full.geom_type[i])
