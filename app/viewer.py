@@ -68,7 +68,17 @@ class ClientState:
     camera_placed: bool = False
     last_user_change: float = 0.0
     synced: dict = field(default_factory=dict)
-    """the sim's command values as the last refresh saw them, per label"""
+    """the sim's values (commands, replay time) as the last refresh wrote them, per label"""
+
+    def refresh(self, label: str, value, force: bool = False) -> None:
+        """Write `value` to the control only when it moved since the last refresh (or `force`).
+
+        Writing an unchanged value raced a user's edit that viser had taken in but not yet passed to our
+        callback, and put the old value back (the first vx change of `bench --browser` was lost so).
+        """
+        if force or self.synced.get(label) != value:
+            self.synced[label] = value
+            self.handles[label].value = value
 
 
 class Viewer:
@@ -284,21 +294,14 @@ class Viewer:
         return v == value if isinstance(v, str) else abs(float(value) - v) < 1e-3
 
     def _sync_commands(self, st: ClientState, force: bool = False) -> None:
-        """Show the selected world's command in this page's sliders where the sim's value has changed.
-
-        A control is written only when the sim's value moved since the last refresh (a resample, a change
-        applied): writing an unchanged one raced a user's edit that viser had taken in but not yet passed to
-        our callback, and put the old value back (the first vx change of `bench --browser` was lost so).
-        """
+        """Show the selected world's command in this page's sliders where the sim's value has changed (a
+        resample, a change applied)."""
         w = int(self.lab.stream.worlds[st.world])
         st.syncing = True
         try:
             for label in (*COMMAND_LABELS, "gait"):
                 v = self.lab.env.command.value(w, label)
-                v = v if isinstance(v, str) else round(v, 4)
-                if force or st.synced.get(label) != v:
-                    st.synced[label] = v
-                    st.handles[label].value = v
+                st.refresh(label, v if isinstance(v, str) else round(v, 4), force)
         finally:
             st.syncing = False
 
@@ -389,10 +392,7 @@ class Viewer:
             st.plots.update(self.history, k)
             if self.replay is not None:
                 st.syncing = True
-                t = round(self.replay.t, 2)
-                if st.synced.get("time") != t:  # a paused timeline is not rewritten under the user's typing
-                    st.synced["time"] = t
-                    st.handles["time"].value = t
+                st.refresh("time", round(self.replay.t, 2))  # a paused timeline is not rewritten under typing
                 for i, label in enumerate(COMMAND_LABELS):
                     st.handles[label].value = round(float(frame.command[k, i]), 3)
                 st.syncing = False
