@@ -8,6 +8,9 @@ The lab trains (the default task) and streams 16 worlds while a real page with s
   (the rest is chromium, the websocket and viser's callback);
 - `viewer_fps`: scene updates per second the server sent meanwhile;
 - `draw_calls_per_frame`, `vertices_per_frame`: what each page frame asks of the software renderer.
+
+The page is measured as viser serves it, with 4× multisampling; `msaa=False` measures it without, through a
+chromium switch (the page cannot turn it off: viser creates the WebGL context).
 """
 
 from __future__ import annotations
@@ -32,6 +35,9 @@ FLAGS = [
     "--no-first-run",
 ]
 """Debian's chromium, headless, with SwiftShader software WebGL (shared/DESIGN.md)"""
+NO_MSAA = "--webgl-antialiasing-mode=none"
+"""chromium's switch that ignores the page's request for a 4× multisampled WebGL canvas: the largest single
+cost left in a SwiftShader frame, which shades and resolves every sample on the CPU"""
 FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
     function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f);
                    else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
@@ -128,6 +134,7 @@ def browser_bench(
     changes: int = 20,
     run_dir: Path | None = None,
     fixed_dpr: float | None = None,
+    msaa: bool = True,
 ) -> dict:
     """Page figures while the lab trains `cfg`, or while it plays `run_dir` (only the shown worlds simulated)."""
     try:
@@ -147,7 +154,8 @@ def browser_bench(
         viewer = Viewer(lab, port=free_port())
         lab.start()
         viewer.start()
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        flags = FLAGS if msaa else [*FLAGS, NO_MSAA]
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=flags)
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.add_init_script(DRAW_COUNTER_JS)
@@ -192,6 +200,7 @@ def browser_bench(
     return {
         "mode": "play" if run_dir is not None else "train",
         "fixed_dpr": fixed_dpr,
+        "chromium_flags": flags,
         "camera": "overview of all shown worlds",
         "shown": shown,
         "num_envs": cfg.num_envs,

@@ -6,7 +6,15 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from leglab.app.bench_browser import CHROMIUM, FLAGS, control_row, number_input, reaches_vx, steer_first
+from leglab.app.bench_browser import (
+    CHROMIUM,
+    FLAGS,
+    NO_MSAA,
+    control_row,
+    number_input,
+    reaches_vx,
+    steer_first,
+)
 from leglab.app.lab import Lab
 from leglab.app.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
@@ -272,3 +280,16 @@ def test_bad_checkpoint_choices_are_refused_and_the_running_policy_stays(lab_pag
     assert len(got) == 3 and all(isinstance(r, CheckpointError) for r in got), got
     assert "not a checkpoint under" in str(got[0]) and "corrupt" in str(got[2])
     assert lab.mode == "train" and lab.policy is None and not lab.trainer.stop_requested
+
+
+def test_no_msaa_switch_drops_the_multisampling_a_page_asks_for(browser):
+    # `leglab bench --browser --no-msaa` claims to measure the page without 4x MSAA; check that chromium obeys
+    ask = "() => { const g = document.createElement('canvas').getContext('webgl2', {antialias: true}); return g.getParameter(g.SAMPLES); }"
+    page = browser.new_page()
+    assert page.evaluate(ask) == 4
+    page.close()
+    b = browser.browser_type.launch(executable_path=CHROMIUM, args=[*FLAGS, NO_MSAA])
+    try:
+        assert b.new_page().evaluate(ask) == 0
+    finally:
+        b.close()
