@@ -141,6 +141,8 @@ class Bench:
     """with --browser: play this run instead of training"""
     fixed_dpr: float | None = None
     """with --browser: open the page as URL/?fixedDpr=X (viser's render scale; 0.5 = half resolution)"""
+    changes: int = 20
+    """with --browser: vx changes timed for the slider latency"""
     msaa: bool = True
     """with --browser: let chromium multisample the page's WebGL canvas, as the page asks (--no-msaa: without)"""
     json: bool = False
@@ -156,6 +158,7 @@ class Bench:
                 run_dir=self.run_dir,
                 fixed_dpr=self.fixed_dpr,
                 msaa=self.msaa,
+                changes=self.changes,
             )
             print(
                 f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "

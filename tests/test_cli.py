@@ -70,6 +70,7 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["report", "gaits", "--methods", "dagger"], "valid methods: inl, mimic, bc_curriculum"),
         (["report", "gaits", "--gait-factor", "0"], "--gait-factor must be at least 1"),
         (["report", "gaits", "--gaits", "pace"], "must include trot"),
+        (["bench", "--browser", "--changes", "0"], "--changes must be at least 1"),
     ],
 )
 def test_bad_train_arguments_name_the_valid_values(args, message, capsys):
