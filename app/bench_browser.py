@@ -138,7 +138,9 @@ def browser_bench(
 ) -> dict:
     """Page figures while the lab trains `cfg`, or while it plays `run_dir` (only the shown worlds simulated)."""
     if changes < 1:
-        raise ValueError(f"--changes must be at least 1 (the slider latency needs a change to time), got {changes}")
+        raise ValueError(
+            f"--changes must be at least 1 (the slider latency needs a change to time), got {changes}"
+        )
     try:
         from playwright.sync_api import sync_playwright
     except ImportError as e:
