@@ -2,10 +2,12 @@
 
 The lab trains (the default task) and streams 16 worlds while a real page with software WebGL is open:
 - `page_fps`: requestAnimationFrame callbacks per second over a few seconds;
-- `slider_p50_ms`, `slider_p95_ms`: from typing a new `vx` into the page to the sim's command array
-  holding it (polled in this process);
+- `slider_p50_ms`, `slider_p95_ms`: from the page's input event for a new `vx` to the sim thread writing it
+  into its command array (the page's and the sim thread's own timestamps);
 - `queue_p50_ms`, `queue_p95_ms`: the part of it a change waited in the lab's queue for the sim thread
   (the rest is chromium, the websocket and viser's callback);
+- `seen_p50_ms`, `seen_p95_ms`: the same, up to this process's polling thread seeing the new command (it
+  can see it late: it waits for the GIL while the sim's Python runs);
 - `viewer_fps`: scene updates per second the server sent meanwhile;
 - `draw_calls_per_frame`, `vertices_per_frame`: what each page frame asks of the software renderer.
 
@@ -92,6 +94,42 @@ def reaches_vx(lab, world: int, value: float, timeout: float) -> bool:
             return False
         time.sleep(0.0005)
     return True
+
+
+TYPED_JS = """() => { if (!window.__leglabTyped) { window.__leglabTyped = {t: 0};
+  document.addEventListener('input', () => { window.__leglabTyped.t = performance.timeOrigin + performance.now(); }, true); } }"""
+"""stamps, in the page, when an input last changed (epoch ms): where a person's edit begins"""
+
+
+def timed_vx_change(box, lab, world: int, value: float, timeout: float = 10.0) -> tuple[float, float, float]:
+    """Type `value` into the page's vx box and press Enter; seconds from the page's input event until the sim
+    thread applied it, of them in the lab's queue, and until this thread saw it.
+
+    The clock starts at the page's own input event (the page sends a number as soon as it is typed, Enter
+    or not), not at playwright's call: `fill` first waits for the box to hold still over two page frames.
+    The first two end at the sim thread's own timestamp; the polling thread can see the command late, when
+    the sim's Python holds the GIL.
+    """
+    box.page.evaluate(TYPED_JS)
+    box.fill(str(value))
+    box.press("Enter")
+    if not reaches_vx(lab, world, value, timeout):
+        raise RuntimeError(f"vx={value} never reached the sim")
+    epoch = time.time() - time.perf_counter()  # perf_counter → epoch seconds, as the page's clock reads
+    seen = time.time()
+    typed = box.page.evaluate("() => window.__leglabTyped.t") / 1e3
+    deadline = time.perf_counter() + 1.0  # the sim writes the command a moment before it logs the change
+    while time.perf_counter() < deadline:
+        for ch in reversed(lab.applied):
+            if (
+                ch.kind == "command"
+                and ch.label == "vx"
+                and abs(ch.value - value) < 1e-6
+                and ch.queued_at + epoch >= typed - 0.005
+            ):
+                return ch.applied_at + epoch - typed, ch.applied_at - ch.queued_at, seen - typed
+        time.sleep(0.001)
+    raise RuntimeError(f"vx={value} reached the sim, but the lab logged no such change")
 
 
 def overview_camera(page, viewer, timeout: float = 10.0) -> None:
@@ -185,22 +223,15 @@ def browser_bench(
             box, world = number_input(page, "vx"), int(lab.stream.worlds[0])
             steer_first(box, lab, world)
             rng = np.random.default_rng(0)
-            latencies = []
-            n_applied = len(lab.apply_latency)
+            timed = []
             for v in np.round(rng.uniform(-0.9, 0.9, changes), 2):
-                box.fill(str(v))
-                t1 = time.perf_counter()
-                box.press("Enter")
-                if not reaches_vx(lab, world, v, 10.0):
-                    raise RuntimeError(f"vx={v} never reached the sim")
-                latencies.append(time.perf_counter() - t1)
+                timed.append(timed_vx_change(box, lab, world, float(v)))
                 time.sleep(0.1)
-            queued = 1e3 * np.array(lab.apply_latency[n_applied:])
         finally:
             browser.close()
             viewer.stop()
             lab.shutdown()
-    ms = 1e3 * np.array(latencies)
+    ms, queued, seen = 1e3 * np.array(timed).T
     return {
         "mode": "play" if run_dir is not None else "train",
         "fixed_dpr": fixed_dpr,
@@ -216,6 +247,8 @@ def browser_bench(
         "slider_p50_ms": float(np.percentile(ms, 50)),
         "slider_p95_ms": float(np.percentile(ms, 95)),
         "slider_changes": changes,
-        "queue_p50_ms": float(np.percentile(queued, 50)) if len(queued) else float("nan"),
-        "queue_p95_ms": float(np.percentile(queued, 95)) if len(queued) else float("nan"),
+        "queue_p50_ms": float(np.percentile(queued, 50)),
+        "queue_p95_ms": float(np.percentile(queued, 95)),
+        "seen_p50_ms": float(np.percentile(seen, 50)),
+        "seen_p95_ms": float(np.percentile(seen, 95)),
     }

@@ -37,6 +37,8 @@ class Change:
     reply: Callable[[object], None] | None = None
     """called from the sim thread with the applied value, or with the exception"""
     queued_at: float = field(default_factory=time.perf_counter)
+    applied_at: float | None = None
+    """perf_counter when the sim thread applied it (None until then)"""
 
 
 class Lab:
@@ -65,8 +67,8 @@ class Lab:
         self.policy: Policy | None = None
         self.train_stats: IterationStats | None = None
         self.train_budget = (train_minutes, train_iterations)
-        self.apply_latency: list[float] = []
-        """seconds from a GUI change being queued to the sim applying it"""
+        self.applied: list[Change] = []
+        """the last 1000 changes the sim thread applied, oldest first"""
         self.notices: queue.Queue[tuple[str, str]] = queue.Queue()
         """(title, body) for the viewer to show in every page"""
         if run_dir is None:
@@ -181,8 +183,9 @@ class Lab:
                 result = self._apply(ch)
             except Exception as e:
                 result = e
-            self.apply_latency.append(time.perf_counter() - ch.queued_at)
-            del self.apply_latency[:-1000]
+            ch.applied_at = time.perf_counter()
+            self.applied.append(ch)
+            del self.applied[:-1000]
             if ch.reply is not None:
                 ch.reply(result)
 

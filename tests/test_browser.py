@@ -12,8 +12,8 @@ from leglab.app.bench_browser import (
     NO_MSAA,
     control_row,
     number_input,
-    reaches_vx,
     steer_first,
+    timed_vx_change,
 )
 from leglab.app.lab import Lab
 from leglab.app.viewer import Viewer, free_port
@@ -94,19 +94,17 @@ def test_vx_slider_changes_the_selected_worlds_command(lab_page, capsys):
     box = number_input(page, "vx")
     world = int(lab.stream.worlds[0])
     steer_first(box, lab, world)  # held from here on: no resample refreshes the box under the typing
-    n_applied = len(lab.apply_latency)
-    latencies = []
-    for v in (0.8, -0.6, 0.3, 0.9, -0.2, 0.45, 0.7, -0.9, 0.1, 0.6):
-        box.fill(str(v))
-        t0 = time.perf_counter()
-        box.press("Enter")
-        assert reaches_vx(lab, world, v, 10.0), f"vx={v} never reached the sim"
-        latencies.append(time.perf_counter() - t0)
+    timed = [
+        timed_vx_change(box, lab, world, v) for v in (0.8, -0.6, 0.3, 0.9, -0.2, 0.45, 0.7, -0.9, 0.1, 0.6)
+    ]
+    latencies, queued, seen = np.array(timed).T
+    assert lab.env.command.cmd[world, 0] == pytest.approx(0.6)
     p95 = float(np.percentile(latencies, 95))
     with capsys.disabled():
         print(
             f"\nvx slider → sim command latency: median {1e3 * np.median(latencies):.0f} ms, p95 {1e3 * p95:.0f} ms"
-            f" (in the lab's queue: p95 {1e3 * np.percentile(lab.apply_latency[n_applied:], 95):.0f} ms)"
+            f" (in the lab's queue: p95 {1e3 * np.percentile(queued, 95):.0f} ms; seen by the test's polling"
+            f" thread: p95 {1e3 * np.percentile(seen, 95):.0f} ms)"
         )
     # timing is reported, not enforced, here (a loaded CI machine); this bound only catches a stalled queue
     assert p95 < 2.0
