@@ -38,7 +38,7 @@ class Change:
     """called from the sim thread with the applied value, or with the exception"""
     queued_at: float = field(default_factory=time.perf_counter)
     applied_at: float | None = None
-    """perf_counter when the sim thread applied it (None until then)"""
+    """perf_counter when the sim thread applied (or refused) it; None until then"""
 
 
 class Lab:
@@ -68,7 +68,7 @@ class Lab:
         self.train_stats: IterationStats | None = None
         self.train_budget = (train_minutes, train_iterations)
         self.applied: list[Change] = []
-        """the last 1000 changes the sim thread applied, oldest first"""
+        """the last 1000 changes the sim thread took from the queue (applied or refused), oldest first"""
         self.notices: queue.Queue[tuple[str, str]] = queue.Queue()
         """(title, body) for the viewer to show in every page"""
         if run_dir is None:
