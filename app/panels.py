@@ -38,6 +38,16 @@ NUM_LATENT = 6
 MAX_POINTS = 100
 
 
+def clamped(value: object, low: float, high: float, fallback: float) -> float:
+    """A number from a page, held to [low, high]; `fallback` for one that is not a finite number (a page is
+    never trusted: a crafted message can carry NaN, inf or a string)."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return fallback
+    return float(np.clip(v, low, high)) if np.isfinite(v) else fallback
+
+
 def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
     out = [uplot.Series(label="t [s]")]
     for i, n in enumerate(names):
@@ -217,7 +227,7 @@ class TsnePanel:
 
         @auto.on_update
         def _(_):
-            self.auto_every = float(auto.value)
+            self.auto_every = clamped(auto.value, 0.0, 60.0, 0.0)
 
     def tick(self, now: float) -> None:
         if self.auto_every > 0 and now - self.last_auto > self.auto_every:

@@ -22,7 +22,7 @@ from ..core.frames import COMMAND_LABELS, Frame, Kinematics, LatestFrame, displa
 from ..core.playout import PlayoutBuffer
 from .display import display_model, setup_scene
 from .lab import Change, Lab
-from .panels import Plots, TrainingPanel, TsnePanel
+from .panels import Plots, TrainingPanel, TsnePanel, clamped
 
 # a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
@@ -198,7 +198,7 @@ class Viewer:
 
         @h["speed"].on_update
         def _(_):
-            lab.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
+            lab.speed = clamped(h["speed"].value, 0.1, 4.0, lab.speed)
 
         with gui.add_folder("Commands"):
             for ctl in lab.env.command.controls():
@@ -224,7 +224,7 @@ class Viewer:
 
         @h["world"].on_update
         def _(_):
-            st.world = int(np.clip(round(h["world"].value), 0, self.num_shown - 1))
+            st.world = round(clamped(h["world"].value, 0, self.num_shown - 1, st.world))
             if self.replay is None:
                 self._sync_commands(st, force=True)
 
@@ -247,7 +247,9 @@ class Viewer:
 
         @h["time"].on_update
         def _(_):
-            t = float(h["time"].value)
+            t = clamped(h["time"].value, 0.0, rp.duration, -1.0)
+            if t < 0:  # not a number: nothing to seek to
+                return
             # skip only the echo of our own refresh: a seek typed while the stream thread refreshes is real
             if st.syncing and abs(t - st.synced.get("time", -1.0)) < 1e-6:
                 return
@@ -255,7 +257,7 @@ class Viewer:
 
         @h["speed"].on_update
         def _(_):
-            rp.speed = float(np.clip(h["speed"].value, 0.1, 4.0))
+            rp.speed = clamped(h["speed"].value, 0.1, 4.0, rp.speed)
 
         with gui.add_folder("Recorded commands"):
             for label in COMMAND_LABELS:

@@ -143,6 +143,24 @@ def test_out_of_range_value_from_a_page_is_clamped_on_the_server(lab_page):
     assert float(lab.env.command.cmd[0, 0]) == 1.0
 
 
+def test_hostile_playback_values_are_clamped_and_non_numbers_ignored(lab_page):
+    # viser runs a control's callback when its value is set server-side, so these drive the real callbacks
+    lab, viewer, _ = lab_page
+    st = next(iter(viewer.clients.values()))
+    speed, world = st.handles["speed"], st.handles["world"]
+    try:
+        for bad in (float("nan"), float("inf"), 100.0):
+            speed.value = bad
+        assert lab.speed == 4.0  # nan kept the old speed; inf and 100 clamp to the top
+        speed.value = float("nan")
+        assert lab.speed == 4.0
+        world.value = 10**9  # an int slider: viser itself refuses a NaN for it
+        assert st.world == viewer.num_shown - 1
+    finally:
+        speed.value, world.value = 1.0, 0
+    assert lab.speed == 1.0 and st.world == 0
+
+
 def test_screenshot_is_not_blank_and_robots_move(lab_page, tmp_path):
     _, viewer, page = lab_page
     time.sleep(2)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from leglab.app.lab import Change, Lab
+from leglab.app.panels import clamped
 from leglab.app.viewer import COMMAND_LABELS, ClientState, Viewer, free_port
 from leglab.core.config import EnvCfg
 
@@ -106,3 +107,20 @@ def test_a_reply_never_overwrites_a_value_typed_after_its_change(viewer):
     clamped.reply(viewer.lab.env.command.apply(clamped.worlds, "vx", clamped.value))
     sim_vx = float(viewer.lab.env.command.cmd[clamped.worlds[0], 0])
     assert sim_vx < 5.0 and st.handles["vx"].value == pytest.approx(sim_vx)
+
+
+@pytest.mark.parametrize(
+    "value, expected",
+    [
+        (2.5, 2.5),
+        (-7.0, 0.0),
+        (99.0, 4.0),
+        (float("nan"), 1.0),
+        (float("inf"), 1.0),
+        ("2", 2.0),
+        ("x", 1.0),
+        (None, 1.0),
+    ],
+)
+def test_a_number_from_a_page_is_clamped_and_a_non_number_falls_back(value, expected):
+    assert clamped(value, 0.0, 4.0, fallback=1.0) == expected
