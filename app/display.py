@@ -4,7 +4,7 @@ Chromium's software WebGL (SwiftShader) shades every vertex and pixel on the CPU
 it (measured in headless chromium at 1280×800, 16 robots, with the frame stream at 30 Hz):
 - mjviser tessellates a cylinder into 128 triangles and a sphere into 320: 2852 triangles a robot, 46k for
   16. Octagonal prisms and once-subdivided icospheres (728 a robot) rendered the bare scene at 21 fps
-  instead of 11-13; hexagonal prisms and icosahedra (344 a robot) gain another 1-2 fps in the full lab.
+  instead of 11-13; hexagonal prisms and icosahedra (392 a robot) gain another 1-2 fps in the full lab.
 - viser's grid is a full-screen shader plane: with it the same scene rendered at 15 fps. Thin grid lines
   cost only the pixels they cover (22 fps).
 """
