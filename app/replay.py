@@ -119,6 +119,7 @@ class Replay:
     def _run(self) -> None:
         clock = time.perf_counter()
         sim0 = self.times[self.index]
+        was_paused = False
         while not self._stop.is_set():
             if self._seek is not None:
                 self.index = int(np.searchsorted(self.times, self.times[0] + self._seek))
@@ -127,9 +128,13 @@ class Replay:
                 self.push(self.frames[self.index])
                 clock, sim0 = time.perf_counter(), self.times[self.index]
             if self.paused.is_set():
+                if not was_paused:  # the view may have skipped this frame's panels: show where we stopped
+                    self.push(self.frames[self.index])
+                was_paused = True
                 clock, sim0 = time.perf_counter(), self.times[self.index]
                 time.sleep(0.02)
                 continue
+            was_paused = False
             target = sim0 + (time.perf_counter() - clock) * self.speed
             i = int(np.searchsorted(self.times, target, side="right") - 1)
             if i >= len(self.frames) - 1:  # loop at the end

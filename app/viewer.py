@@ -336,7 +336,9 @@ class Viewer:
             last = t0
             if frame is not None:
                 try:
-                    self.show(frame, plots=tick % slow_every == 0)
+                    # a paused replay sends only the frames it stopped or was seeked to: show all of each
+                    paused = self.replay is not None and self.replay.paused.is_set()
+                    self.show(frame, plots=paused or tick % slow_every == 0)
                 except Exception as e:  # a page that vanished mid-update must never stop the stream
                     self.errors += 1
                     self.last_error = repr(e)
@@ -353,9 +355,15 @@ class Viewer:
 
     def show(self, frame: Frame, plots: bool = True) -> None:
         xpos, xmat, _, feet = self.kin(frame.qpos)
-        self.history.append(frame)
-        self.foot_trails.append(feet)
-        if plots:  # trails and paths at the panel rate: resending them every frame stalls the page
+        again = (
+            bool(self.history) and frame is self.history[-1]
+        )  # re-shown on pause: its panels, not a repeat
+        if not again:
+            self.history.append(frame)
+            self.foot_trails.append(feet)
+        if (
+            plots and not again
+        ):  # trails and paths at the panel rate: resending them every frame stalls the page
             self.trails.append(xpos[:, 1])
             self.poses.append(frame)
         with self.server.atomic():

@@ -240,6 +240,12 @@ def test_replay_timeline_slider_moves_the_robot(replay_page):
         time.sleep(0.05)
     text = page.inner_text("body")
     assert "time" in text and "speed" in text and "vx actual" in text
+    # the box shows the frame the replay stopped on (it showed the last panel tick's time, up to 0.2 s
+    # before; typing that stale value changed nothing, so the page sent no seek)
+    box, deadline = number_input(page, "time"), time.time() + 10
+    while abs(float(box.input_value() or "nan") - round(viewer.replay.t, 2)) > 1e-6:
+        assert time.time() < deadline, f"paused at {viewer.replay.t:.2f} s, the box shows {box.input_value()}"
+        time.sleep(0.05)
     positions = []
     for t in (0.1, 1.5):
         box = number_input(page, "time")
