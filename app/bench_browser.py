@@ -12,7 +12,9 @@ The lab trains (the default task) and streams 16 worlds while a real page with s
 - `draw_calls_per_frame`, `vertices_per_frame`: what each page frame asks of the software renderer.
 
 The page is measured as viser serves it, with 4× multisampling; `msaa=False` measures it without, through a
-chromium switch (the page cannot turn it off: viser creates the WebGL context).
+chromium switch (the page cannot turn it off: viser creates the WebGL context). The software renderer is
+Mesa's llvmpipe by default, SwiftShader with `webgl="swiftshader"`; `webgl_renderer` names the one chromium
+actually used (it falls back to SwiftShader where EGL is missing).
 """
 
 from __future__ import annotations
@@ -27,19 +29,48 @@ import numpy as np
 from ..core.config import EnvCfg
 
 CHROMIUM = "/usr/bin/chromium"
-FLAGS = [
+BASE_FLAGS = [
     "--headless",
     "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
     "--disable-background-networking",
     "--disable-component-update",
     "--no-first-run",
 ]
-"""Debian's chromium, headless, with SwiftShader software WebGL (shared/DESIGN.md)"""
+WEBGL = {
+    "llvmpipe": ["--use-angle=gles-egl", "--ignore-gpu-blocklist", "--enable-unsafe-swiftshader"],
+    "swiftshader": ["--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+}
+"""chromium's switches per software WebGL renderer: Mesa's llvmpipe through ANGLE on EGL (apt's libegl1 and
+libgl1-mesa-dri; chromium blocklists it unless told), or chromium's own SwiftShader (shared/DESIGN.md).
+llvmpipe drew the lab's page 1.5-2.5× as fast here; SwiftShader stays the fallback where EGL is missing."""
 NO_MSAA = "--webgl-antialiasing-mode=none"
 """chromium's switch that ignores the page's request for a 4× multisampled WebGL canvas: the largest single
-cost left in a SwiftShader frame, which shades and resolves every sample on the CPU"""
+cost left in a software WebGL frame, which shades and resolves every sample on the CPU"""
+MESA_EGL = "/usr/share/glvnd/egl_vendor.d/50_mesa.json"
+
+
+def chromium_flags(webgl: str = "llvmpipe", msaa: bool = True) -> list[str]:
+    """Headless chromium's switches for software WebGL with `webgl` (a key of WEBGL)."""
+    if webgl not in WEBGL:
+        raise ValueError(f"unknown software WebGL renderer {webgl!r}; choose one of {', '.join(WEBGL)}")
+    return [*BASE_FLAGS, *WEBGL[webgl], *([] if msaa else [NO_MSAA])]
+
+
+def chromium_env() -> dict[str, str]:
+    """The environment chromium runs in: EGL held to Mesa's software driver, so a machine with a GPU driver
+    measures the same software renderer as one without."""
+    env = dict(os.environ, LIBGL_ALWAYS_SOFTWARE="1")
+    if os.path.exists(MESA_EGL):
+        env["__EGL_VENDOR_LIBRARY_FILENAMES"] = MESA_EGL
+    return env
+
+
+FLAGS = chromium_flags()
+"""Debian's chromium, headless, with llvmpipe software WebGL"""
+RENDERER_JS = """() => { const g = document.createElement('canvas').getContext('webgl2');
+  const e = g && g.getExtension('WEBGL_debug_renderer_info');
+  return g ? (e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : g.getParameter(g.RENDERER)) : 'no WebGL 2'; }"""
+"""the WebGL renderer chromium gave the page, as its driver names it"""
 FPS_JS = """(ms) => new Promise(r => { let n = 0; const t0 = performance.now();
     function f() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(f);
                    else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })"""
@@ -54,7 +85,7 @@ DRAW_COUNTER_JS = """(() => { const c = window.__leglabDraws = {calls: 0, indice
     P.drawArraysInstanced = function (m, f, n, k) { c.calls++; c.indices += n * k; return dai.call(this, m, f, n, k); };
   } })()"""
 """counts the page's WebGL draw calls and the vertices they submit (instances included), as the renderer's
-cost driver: SwiftShader shades every submitted vertex on the CPU"""
+cost driver: a software renderer shades every submitted vertex on the CPU"""
 
 
 WARMUP_S = 8.0
@@ -173,12 +204,14 @@ def browser_bench(
     run_dir: Path | None = None,
     fixed_dpr: float | None = None,
     msaa: bool = True,
+    webgl: str = "llvmpipe",
 ) -> dict:
     """Page figures while the lab trains `cfg`, or while it plays `run_dir` (only the shown worlds simulated)."""
     if changes < 1:
         raise ValueError(
             f"--changes must be at least 1 (the slider latency needs a change to time), got {changes}"
         )
+    flags = chromium_flags(webgl, msaa)
     try:
         from playwright.sync_api import sync_playwright
     except ImportError as e:
@@ -196,8 +229,7 @@ def browser_bench(
         viewer = Viewer(lab, port=free_port())
         lab.start()
         viewer.start()
-        flags = FLAGS if msaa else [*FLAGS, NO_MSAA]
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=flags)
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=flags, env=chromium_env())
         try:
             page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.add_init_script(DRAW_COUNTER_JS)
@@ -205,6 +237,7 @@ def browser_bench(
             page.goto(viewer.url + (f"/?fixedDpr={fixed_dpr}" if fixed_dpr else ""))
             page.wait_for_selector("canvas", timeout=120_000)
             page.get_by_text("vx actual").wait_for(timeout=120_000)
+            renderer = page.evaluate(RENDERER_JS)
             overview_camera(page, viewer)
             # past the first PPO iteration, and long enough for viser's adaptive render scale to settle
             # (it steps once per 2.5 s of slow frames, down to 0.75× the device pixel ratio)
@@ -235,6 +268,8 @@ def browser_bench(
     return {
         "mode": "play" if run_dir is not None else "train",
         "fixed_dpr": fixed_dpr,
+        "webgl": webgl,
+        "webgl_renderer": renderer,
         "chromium_flags": flags,
         "camera": "overview of all shown worlds",
         "shown": shown,

@@ -145,6 +145,8 @@ class Bench:
     """with --browser: vx changes timed for the slider latency"""
     msaa: bool = True
     """with --browser: let chromium multisample the page's WebGL canvas, as the page asks (--no-msaa: without)"""
+    webgl: Literal["llvmpipe", "swiftshader"] = "llvmpipe"
+    """with --browser: chromium's software WebGL renderer (Mesa's llvmpipe on EGL, or its own SwiftShader)"""
     json: bool = False
 
     def __call__(self) -> None:
@@ -158,10 +160,11 @@ class Bench:
                 run_dir=self.run_dir,
                 fixed_dpr=self.fixed_dpr,
                 msaa=self.msaa,
+                webgl=self.webgl,
                 changes=self.changes,
             )
             print(
-                f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots (software WebGL), server "
+                f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots ({res['webgl_renderer']}), server "
                 f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
                 f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
                 f"p95 {res['queue_p95_ms']:.0f} ms)"

@@ -10,6 +10,8 @@ from leglab.app.bench_browser import (
     CHROMIUM,
     FLAGS,
     NO_MSAA,
+    RENDERER_JS,
+    chromium_env,
     control_row,
     number_input,
     steer_first,
@@ -49,7 +51,7 @@ def browser():
     if not os.path.exists(CHROMIUM):
         pytest.skip("Debian chromium is not installed (apt install chromium)")
     with playwright.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
         yield b
         b.close()
 
@@ -205,7 +207,7 @@ def test_page_frame_rate(lab_page, capsys):
         function f() { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);
                        else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })""")
     with capsys.disabled():
-        print(f"\npage frame rate with 4 robots, software WebGL, training alongside: {fps:.1f} fps")
+        print(f"\npage frame rate with 4 robots, llvmpipe software WebGL, training alongside: {fps:.1f} fps")
     # the figure is reported, not enforced: on two cores chromium's software WebGL shares the CPU with the
     # sim; this bound only catches a page that stopped rendering
     assert fps >= 0.3
@@ -304,13 +306,22 @@ def test_bad_checkpoint_choices_are_refused_and_the_running_policy_stays(lab_pag
     assert lab.mode == "train" and lab.policy is None and not lab.trainer.stop_requested
 
 
+def test_pages_draw_with_mesa_llvmpipe(browser):
+    # the figures this suite and `bench --browser` report are llvmpipe's: .ci/run installs libegl1 and
+    # libgl1-mesa-dri, and chromium silently falls back to SwiftShader (1.5-2.5x slower here) without them
+    page = browser.new_page()
+    renderer = page.evaluate(RENDERER_JS)
+    page.close()
+    assert "llvmpipe" in renderer, renderer
+
+
 def test_no_msaa_switch_drops_the_multisampling_a_page_asks_for(browser):
     # `leglab bench --browser --no-msaa` claims to measure the page without 4x MSAA; check that chromium obeys
     ask = "() => { const g = document.createElement('canvas').getContext('webgl2', {antialias: true}); return g.getParameter(g.SAMPLES); }"
     page = browser.new_page()
     assert page.evaluate(ask) == 4
     page.close()
-    b = browser.browser_type.launch(executable_path=CHROMIUM, args=[*FLAGS, NO_MSAA])
+    b = browser.browser_type.launch(executable_path=CHROMIUM, args=[*FLAGS, NO_MSAA], env=chromium_env())
     try:
         assert b.new_page().evaluate(ask) == 0
     finally:
