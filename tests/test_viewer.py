@@ -124,3 +124,13 @@ def test_a_reply_never_overwrites_a_value_typed_after_its_change(viewer):
 )
 def test_a_number_from_a_page_is_clamped_and_a_non_number_falls_back(value, expected):
     assert clamped(value, 0.0, 4.0, fallback=1.0) == expected
+
+
+def test_chromium_flags_name_the_renderer_and_refuse_an_unknown_one():
+    from leglab.app.bench_browser import NO_MSAA, chromium_flags
+
+    assert "--use-angle=gles-egl" in chromium_flags() and NO_MSAA not in chromium_flags()
+    assert "--use-angle=swiftshader" in chromium_flags("swiftshader", msaa=False)
+    assert NO_MSAA in chromium_flags("swiftshader", msaa=False)
+    with pytest.raises(ValueError, match="llvmpipe, swiftshader"):
+        chromium_flags("vulkan")
