@@ -35,10 +35,11 @@ BASE_FLAGS = [
     "--disable-background-networking",
     "--disable-component-update",
     "--no-first-run",
+    "--enable-unsafe-swiftshader",  # SwiftShader's WebGL: chosen, or the fallback where EGL is missing
 ]
 WEBGL = {
-    "llvmpipe": ["--use-angle=gles-egl", "--ignore-gpu-blocklist", "--enable-unsafe-swiftshader"],
-    "swiftshader": ["--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+    "llvmpipe": ["--use-angle=gles-egl", "--ignore-gpu-blocklist"],
+    "swiftshader": ["--use-angle=swiftshader"],
 }
 """chromium's switches per software WebGL renderer: Mesa's llvmpipe through ANGLE on EGL (apt's libegl1 and
 libgl1-mesa-dri; chromium blocklists it unless told), or chromium's own SwiftShader (shared/DESIGN.md).

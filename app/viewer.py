@@ -355,15 +355,13 @@ class Viewer:
 
     def show(self, frame: Frame, plots: bool = True) -> None:
         xpos, xmat, _, feet = self.kin(frame.qpos)
-        again = (
-            bool(self.history) and frame is self.history[-1]
-        )  # re-shown on pause: its panels, not a repeat
+        # a frame re-shown (a replay that paused on it) updates its panels, but is not a new point in time
+        again = bool(self.history) and frame is self.history[-1]
         if not again:
             self.history.append(frame)
             self.foot_trails.append(feet)
-        if (
-            plots and not again
-        ):  # trails and paths at the panel rate: resending them every frame stalls the page
+        # trails and paths at the panel rate: resending them every frame stalls the page
+        if plots and not again:
             self.trails.append(xpos[:, 1])
             self.poses.append(frame)
         with self.server.atomic():

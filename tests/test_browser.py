@@ -9,9 +9,10 @@ import pytest
 from leglab.app.bench_browser import (
     CHROMIUM,
     FLAGS,
-    NO_MSAA,
+    FPS_JS,
     RENDERER_JS,
     chromium_env,
+    chromium_flags,
     control_row,
     number_input,
     steer_first,
@@ -203,9 +204,7 @@ def test_second_tab_picks_its_own_world_and_leaving_breaks_nothing(lab_page):
 
 def test_page_frame_rate(lab_page, capsys):
     _, _, page = lab_page
-    fps = page.evaluate("""() => new Promise(r => { let n = 0; const t0 = performance.now();
-        function f() { n++; if (performance.now() - t0 < 3000) requestAnimationFrame(f);
-                       else r(1000 * n / (performance.now() - t0)); } requestAnimationFrame(f); })""")
+    fps = page.evaluate(FPS_JS, 3000)
     with capsys.disabled():
         print(f"\npage frame rate with 4 robots, llvmpipe software WebGL, training alongside: {fps:.1f} fps")
     # the figure is reported, not enforced: on two cores chromium's software WebGL shares the CPU with the
@@ -321,7 +320,9 @@ def test_no_msaa_switch_drops_the_multisampling_a_page_asks_for(browser):
     page = browser.new_page()
     assert page.evaluate(ask) == 4
     page.close()
-    b = browser.browser_type.launch(executable_path=CHROMIUM, args=[*FLAGS, NO_MSAA], env=chromium_env())
+    b = browser.browser_type.launch(
+        executable_path=CHROMIUM, args=chromium_flags(msaa=False), env=chromium_env()
+    )
     try:
         assert b.new_page().evaluate(ask) == 0
     finally:
