@@ -3,11 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering needs no display; set before mujoco loads
-
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
@@ -49,9 +45,11 @@ class Train:
     """do not write session.rrd"""
 
     def __call__(self) -> None:
+        from ..core.recording import fresh_session_path
         from ..policies.methods import get_method
         from ..policies.ppo_cfg import PPOCfg
         from ..policies.train import Trainer, default_run_dir
+        from .lab.live import follow_training, record_session
 
         if self.minutes is not None and self.iterations is not None:
             raise ValueError("give --minutes or --iterations, not both")
@@ -77,9 +75,10 @@ class Train:
         minutes = self.minutes if self.iterations is None and self.minutes is not None else None
         if self.iterations is None and minutes is None:
             minutes = 3.0
-        trainer = Trainer(
-            cfg, PPOCfg(), run_dir, resume=self.resume, record=not self.no_record, method=self.method
-        )
+        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, method=self.method)
+        rrd = None if self.no_record else fresh_session_path(run_dir)
+        stream, recorder = record_session(trainer.env, rrd, 16, f"```json\n{trainer.config_text}\n```")
+        follow_training(trainer, stream, recorder)
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
         gait = "+".join(self.gaits) if self.gaits else self.gait
@@ -87,7 +86,8 @@ class Train:
         try:
             ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
         finally:
-            trainer.close()
+            if recorder is not None:
+                recorder.close()
         onnx = trainer.export_onnx()
         print(f"saved {ckpt} and {onnx}; unstable worlds reset: {trainer.env.unstable_count}")
 
@@ -150,10 +150,10 @@ class Bench:
     json: bool = False
 
     def __call__(self) -> None:
-        from .bench import run_bench
+        from .bench.throughput import run_bench
 
         if self.browser:
-            from .bench_browser import browser_bench
+            from .bench.browser import browser_bench
 
             res = browser_bench(
                 EnvCfg(robot=self.robot, num_envs=self.num_envs),
@@ -219,7 +219,7 @@ class Serve:
     """do not write session.rrd"""
 
     def __call__(self) -> None:
-        from .serve import serve
+        from .lab.serve import serve
 
         if self.num_envs <= 0 or self.shown <= 0:
             raise ValueError("--num-envs and --shown must be positive")
@@ -269,15 +269,17 @@ class Replay:
     def __call__(self) -> None:
         import time
 
-        from .replay import read_recording
-        from .viewer import Viewer, check_port
+        from ..core.recording import read_recording
+        from .lab.replay import ReplaySource
+        from .lab.viewer import Viewer, check_port
 
         check_port(self.host, self.port)
-        robot, frames = read_recording(self.file)
-        viewer = Viewer(host=self.host, port=self.port, replay=(robot, frames))
+        source = ReplaySource(read_recording(self.file))
+        viewer = Viewer(source, host=self.host, port=self.port)
+        source.start()
         viewer.start()
         print(
-            f"leglab replay: {viewer.url}  ({len(frames)} frames, {viewer.replay.duration:.1f} s of {self.file})"
+            f"leglab replay: {viewer.url}  ({len(source.frames)} frames, {source.duration:.1f} s of {self.file})"
         )
         try:
             while True:
@@ -286,6 +288,7 @@ class Replay:
             pass
         finally:
             viewer.stop()
+            source.shutdown()
 
 
 @dataclass
@@ -305,7 +308,7 @@ class Render:
     """which shown world of a recording"""
 
     def __call__(self) -> None:
-        from .render import render_policy, render_recording
+        from .outputs.render import render_policy, render_recording
 
         if (self.run_dir is None) == (self.rrd is None):
             raise ValueError("give exactly one of --run-dir or --rrd")
@@ -328,7 +331,7 @@ class ExportHtml:
     max_seconds: float = 60.0
 
     def __call__(self) -> None:
-        from .export_html import export_html
+        from .outputs.export_html import export_html
 
         print(f"wrote {export_html(self.file, self.out, self.fps, self.max_seconds)}")
 
@@ -362,7 +365,7 @@ class Report:
     --quick 1)"""
 
     def __call__(self) -> None:
-        from .report import ReportPlan, command_line, run_report
+        from .outputs.report import ReportPlan, command_line, run_report
 
         plan = ReportPlan.make(
             self.quick,

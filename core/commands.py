@@ -1,8 +1,10 @@
 """The command term: what each world is asked to do (velocity, gait, period and amplitude).
 
-It owns its controls: `controls()` describes the sliders a viewer should build, and `apply()` takes a
-value from any client, clamps it to the control's range, and writes it for the chosen worlds. The viewer
-stays generic and never trusts a value from the page.
+`COMMANDS` is the one table of command fields. The training ranges (`CommandCfg`), the controls a page
+builds, the evaluation command, the frame's `command` columns, the plots and the recording all read it.
+The term owns its controls: `controls()` describes the widgets a viewer builds, and `apply()` takes a
+value from any client, clamps it to the control's range and writes it for the chosen worlds. It also owns
+how a command is drawn in the scene (`commanded_path`), so the viewer stays generic.
 """
 
 from __future__ import annotations
@@ -11,8 +13,48 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import CommandCfg
-from .gaits import GAIT_NAMES
+
+@dataclass(frozen=True)
+class CommandField:
+    name: str
+    """the config and command-line name (`CommandCfg.yaw`, `leglab eval --yaw`)"""
+    label: str
+    """the exact GUI label"""
+    unit: str
+    train_range: tuple[float, float]
+    """the default range commands are drawn from in training"""
+    gui_range: tuple[float, float] | None
+    """the control's range; None uses the training range (motion adaption probes beyond it)"""
+    step: float
+    """the control's step"""
+    default: float
+    """what a control starts at and what `leglab eval` commands"""
+    measured: str = ""
+    """label of the read-only control that shows the measured value (the frame's `velocity` column)"""
+
+
+COMMANDS: tuple[CommandField, ...] = (
+    CommandField("vx", "vx", "m/s", (-1.0, 1.0), None, 0.05, 0.5, measured="vx actual"),
+    CommandField("vy", "vy", "m/s", (-0.5, 0.5), None, 0.05, 0.0),
+    CommandField("yaw", "yaw rate", "rad/s", (-1.0, 1.0), None, 0.05, 0.0),
+    CommandField("period_scale", "period", "× T", (0.7, 1.4), (0.5, 1.5), 0.01, 1.0),
+    CommandField("amplitude_scale", "amplitude", "× A", (0.7, 1.5), (0.5, 4.0), 0.01, 1.0),
+)
+"""the command columns, in frame order: the first three are the body-frame velocity command"""
+COMMAND_NAMES = tuple(f.name for f in COMMANDS)
+COMMAND_LABELS = tuple(f.label for f in COMMANDS)
+VELOCITY_COLUMNS = 3
+"""the first three columns command (vx, vy, yaw rate); the frame's `velocity` measures the same three"""
+
+
+def command_field(key: str) -> CommandField:
+    """A field by name or GUI label."""
+    for f in COMMANDS:
+        if key in (f.name, f.label):
+            return f
+    raise ValueError(
+        f"unknown command {key!r}; valid: {', '.join(COMMAND_LABELS)} (or {', '.join(COMMAND_NAMES)})"
+    )
 
 
 @dataclass(frozen=True)
@@ -20,44 +62,57 @@ class Control:
     label: str
     """the exact GUI label"""
     kind: str
-    """'slider' or 'dropdown'"""
+    """'slider', 'dropdown', 'checkbox', 'button', 'number' or 'text' (both read-only), or 'scope': a
+    checkbox that sends the page's changes to every world instead of its selected one"""
     low: float = 0.0
     high: float = 1.0
     step: float = 0.01
-    default: float | str = 0.0
+    default: float | str | bool = 0.0
     options: tuple[str, ...] = ()
+    folder: str = "Commands"
+    """the GUI folder it sits in"""
+    refreshed: bool = False
+    """the viewer writes it from each frame (the sim's value), so its own writes are not changes"""
+    disabled: bool = False
 
 
 class VelocityCommand:
-    """Per-world commands: cmd (N, 3) = (vx, vy, yaw rate), period and amplitude scales, gait index."""
+    """Per-world commands: `values` (N, len(COMMANDS)) in table order, and a gait index per world."""
 
-    def __init__(self, cfg: CommandCfg, num_envs: int, gait: str, rng: np.random.Generator):
+    def __init__(self, cfg, num_envs: int, gait: str, gait_names: tuple[str, ...], rng: np.random.Generator):
         self.cfg = cfg
         self.n = num_envs
         self.rng = rng
-        self.cmd = np.zeros((num_envs, 3), dtype=np.float32)
-        self.period_scale = np.ones(num_envs, dtype=np.float32)
-        self.amplitude_scale = np.ones(num_envs, dtype=np.float32)
-        self.gait_idx = np.full(num_envs, GAIT_NAMES.index(gait), dtype=np.int64)
+        self.gait_names = gait_names
+        self.values = np.zeros((num_envs, len(COMMANDS)), dtype=np.float32)
+        self.values[:, 3:] = 1.0
+        # views into `values`: the velocity command and the two motion-adaption scales
+        self.cmd = self.values[:, :VELOCITY_COLUMNS]
+        self.period_scale = self.values[:, COMMAND_NAMES.index("period_scale")]
+        self.amplitude_scale = self.values[:, COMMAND_NAMES.index("amplitude_scale")]
+        self.gait_idx = np.full(num_envs, self.gait_index(gait), dtype=np.int64)
         self.timer = np.zeros(num_envs, dtype=np.float32)
         self.resample = True
         """False holds commands fixed (eval, and worlds a user has steered)"""
         self.held = np.zeros(num_envs, dtype=bool)
         """worlds whose commands a user set; they are never resampled"""
 
+    def gait_index(self, gait: str) -> int:
+        if gait not in self.gait_names:
+            raise ValueError(f"unknown gait {gait!r}; valid gaits: {', '.join(self.gait_names)}")
+        return self.gait_names.index(gait)
+
     def sample(self, ids: np.ndarray) -> None:
         if ids.size == 0:
             return
         ids = ids[~self.held[ids]] if self.resample else ids[:0]
         c, r, k = self.cfg, self.rng, ids.size
-        self.cmd[ids, 0] = r.uniform(*c.vx, k)
-        self.cmd[ids, 1] = r.uniform(*c.vy, k)
-        self.cmd[ids, 2] = r.uniform(*c.yaw, k)
-        self.cmd[ids[r.random(k) < c.standing_fraction]] = 0.0
-        self.period_scale[ids] = r.uniform(*c.period_scale, k)
-        self.amplitude_scale[ids] = r.uniform(*c.amplitude_scale, k)
+        for j, f in enumerate(COMMANDS):  # column by column, in table order (the draws' order is fixed)
+            self.values[ids, j] = r.uniform(*getattr(c, f.name), k)
+            if j == VELOCITY_COLUMNS - 1:
+                self.cmd[ids[r.random(k) < c.standing_fraction]] = 0.0
         if c.gaits:
-            self.gait_idx[ids] = np.array([GAIT_NAMES.index(g) for g in c.gaits])[
+            self.gait_idx[ids] = np.array([self.gait_index(g) for g in c.gaits])[
                 r.integers(len(c.gaits), size=k)
             ]
         self.timer[ids] = 0.0
@@ -66,78 +121,73 @@ class VelocityCommand:
         self.timer += dt
         self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s))
 
-    def set_fixed(
-        self,
-        vx: float,
-        vy: float,
-        yaw: float,
-        period_scale: float = 1.0,
-        amplitude_scale: float = 1.0,
-        gait: str | None = None,
-    ) -> None:
-        """Hold every world at one command (evaluation)."""
+    def hold(self, values: dict[str, float], gait: str | None = None) -> None:
+        """Hold every world at one command (evaluation): `values` by field name or label."""
         self.resample = False
         ids = np.arange(self.n)
-        for label, v in (
-            ("vx", vx),
-            ("vy", vy),
-            ("yaw rate", yaw),
-            ("period", period_scale),
-            ("amplitude", amplitude_scale),
-        ):
-            self.apply(ids, label, v)
+        for key, v in values.items():
+            self.apply(ids, key, v)
         if gait is not None:
             self.apply(ids, "gait", gait)
 
     def controls(self) -> list[Control]:
-        c = self.cfg
-        return [
-            Control("vx", "slider", *c.vx, 0.05, 0.5),
-            Control("vy", "slider", *c.vy, 0.05, 0.0),
-            Control("yaw rate", "slider", *c.yaw, 0.05, 0.0),
-            # wider than the training ranges: motion adaption (seed 000) probes beyond them
-            Control("period", "slider", 0.5, 1.5, 0.01, 1.0),
-            Control("amplitude", "slider", 0.5, 4.0, 0.01, 1.0),
-            Control("gait", "dropdown", default="trot", options=GAIT_NAMES),
-        ]
+        out = []
+        for f in COMMANDS:
+            low, high = f.gui_range or getattr(self.cfg, f.name)
+            out.append(Control(f.label, "slider", low, high, f.step, f.default, refreshed=True))
+        out.append(
+            Control("gait", "dropdown", default=self.gait_names[0], options=self.gait_names, refreshed=True)
+        )
+        out.append(Control("apply to all", "scope", default=False))
+        out += [Control(f.measured, "number", step=0.01, refreshed=True) for f in COMMANDS if f.measured]
+        return out
 
-    def apply(self, ids: np.ndarray, label: str, value: float | str) -> float | str:
+    def apply(self, ids: np.ndarray, key: str, value: float | str) -> float | str:
         """Clamp `value` to the control's range and write it to worlds `ids`; return what was written."""
-        ctl = {c.label: c for c in self.controls()}.get(label)
-        if ctl is None:
-            raise ValueError(
-                f"unknown command {label!r}; valid: {', '.join(c.label for c in self.controls())}"
-            )
         ids = np.asarray(ids, dtype=np.int64)
-        self.held[ids] = True
-        if ctl.kind == "dropdown":
-            if value not in ctl.options:
-                raise ValueError(f"unknown {label} {value!r}; valid: {', '.join(ctl.options)}")
-            self.gait_idx[ids] = ctl.options.index(value)
+        if key == "gait":
+            self.gait_idx[ids] = self.gait_index(str(value))
+            self.held[ids] = True
             return value
+        f = command_field(key)
         v = float(value)
         if not np.isfinite(v):
-            raise ValueError(f"{label} must be a finite number, got {value!r}")
-        v = float(np.clip(v, ctl.low, ctl.high))
-        column = {"vx": (self.cmd, 0), "vy": (self.cmd, 1), "yaw rate": (self.cmd, 2)}
-        if label in column:
-            arr, j = column[label]
-            arr[ids, j] = v
-        elif label == "period":
-            self.period_scale[ids] = v
-        else:
-            self.amplitude_scale[ids] = v
+            raise ValueError(f"{f.label} must be a finite number, got {value!r}")
+        low, high = f.gui_range or getattr(self.cfg, f.name)
+        v = float(np.clip(v, low, high))
+        self.values[ids, COMMANDS.index(f)] = v
+        self.held[ids] = True
         return v
 
-    def value(self, world: int, label: str) -> float | str:
-        if label == "gait":
-            return GAIT_NAMES[int(self.gait_idx[world])]
-        return float(
-            {
-                "vx": self.cmd[world, 0],
-                "vy": self.cmd[world, 1],
-                "yaw rate": self.cmd[world, 2],
-                "period": self.period_scale[world],
-                "amplitude": self.amplitude_scale[world],
-            }[label]
-        )
+    def value(self, world: int, key: str) -> float | str:
+        if key == "gait":
+            return self.gait_names[int(self.gait_idx[world])]
+        return float(self.values[world, COMMANDS.index(command_field(key))])
+
+
+def frame_values(frame, k: int) -> dict[str, float | str]:
+    """What the refreshed controls show for shown world `k` of a frame: commands, gait, measured values."""
+    out: dict[str, float | str] = {
+        f.label: round(float(frame.command[k, j]), 4) for j, f in enumerate(COMMANDS)
+    }
+    out["gait"] = frame.gait[k]
+    for j, f in enumerate(COMMANDS[:VELOCITY_COLUMNS]):
+        if f.measured:
+            out[f.measured] = round(float(frame.velocity[k, j]), 3)
+    return out
+
+
+def commanded_path(frames: list, k: int, start: np.ndarray, yaw0: float) -> np.ndarray:
+    """(T, 3) path that world `k` would take from `start` at heading `yaw0` if it tracked each frame's
+    body-frame velocity command exactly: the scene draws it beside the actual path."""
+    p = np.asarray(start, dtype=np.float64).copy()
+    yaw = float(yaw0)
+    pts = [p.copy()]
+    for a, b in zip(frames[:-1], frames[1:], strict=False):
+        dt = max(b.t - a.t, 0.0)
+        vx, vy, wz = a.command[k, :VELOCITY_COLUMNS]
+        p[0] += (vx * np.cos(yaw) - vy * np.sin(yaw)) * dt
+        p[1] += (vx * np.sin(yaw) + vy * np.cos(yaw)) * dt
+        yaw += wz * dt
+        pts.append(p.copy())
+    return np.array(pts)

@@ -4,20 +4,28 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from .commands import command_field
+
 ACTIONS = ("instruction", "joint")
+
+
+def _train_range(name: str):
+    return field(default_factory=lambda: command_field(name).train_range)
 
 
 @dataclass
 class CommandCfg:
-    vx: tuple[float, float] = (-1.0, 1.0)
+    """The ranges commands are drawn from; the fields and their defaults come from core.commands.COMMANDS."""
+
+    vx: tuple[float, float] = _train_range("vx")
     """forward velocity command range [m/s]"""
-    vy: tuple[float, float] = (-0.5, 0.5)
+    vy: tuple[float, float] = _train_range("vy")
     """lateral velocity command range [m/s]"""
-    yaw: tuple[float, float] = (-1.0, 1.0)
+    yaw: tuple[float, float] = _train_range("yaw")
     """yaw-rate command range [rad/s]"""
-    period_scale: tuple[float, float] = (0.7, 1.4)
+    period_scale: tuple[float, float] = _train_range("period_scale")
     """gait period multiplier range (motion adaption)"""
-    amplitude_scale: tuple[float, float] = (0.7, 1.5)
+    amplitude_scale: tuple[float, float] = _train_range("amplitude_scale")
     """feedforward amplitude multiplier range (motion adaption)"""
     resample_s: float = 10.0
     """time between command resamples [s]"""
@@ -39,15 +47,12 @@ class ActionCfg:
     period: float = 0.5
     """nominal gait period T [s] (2 Hz)"""
     gait_periods: dict[str, float] = field(default_factory=lambda: {"step": 0.8})
-    """per-gait overrides of `period` [s]. Step swings one foot at a time for a quarter cycle, 125 ms at
-    0.5 s, and its feet missed the schedule (6.1 M steps, seed 0: contact match 0.797 at 0.5 s, 0.887 at
-    0.8 s, with survival 1.0 both)"""
+    """per-gait overrides of `period` [s] (why step has its own: reports/gaits/NOTES.md)"""
     amplitude: float = 0.25
     """nominal feedforward thigh flexion at peak swing [rad]"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
-    (feet leave the ground about 0.1 cycle late; a lead of 0.06 moved lift-off earlier but made landings
-    late, and lowered the 4-foot contact match in one 3-minute run, 0.70 vs 0.76, so it is off)"""
+    (off by default: reports/gaits/NOTES.md)"""
 
     def period_for(self, gait: str) -> float:
         """The nominal period [s] of `gait`; the period command scales it."""
@@ -83,19 +88,12 @@ class RewardCfg:
             "pronk": {"gait_contact": 4.0},
         }
     )
-    """per-gait overrides of `weights`. Trot is natural to the robot and keeps its schedule at 0.5; the
-    other gaits ignored it at 0.5 (pace, 3 M steps: contact match 0.29 at 0.5, 0.71 at 1.0, 0.79 at 2.0;
-    pronk, 6 M steps: 0.77 at 2.0, 0.91 at 4.0; step 0.790 at 2.0, 0.797 at 4.0)"""
+    """per-gait overrides of `weights` (how they were chosen: reports/gaits/NOTES.md)"""
+    params: dict[str, dict[str, float]] = field(default_factory=dict)
+    """per-term parameters over the defaults its function declares (e.g. {"track_lin_vel_xy_exp":
+    {"sigma": 0.25}}: σ² of the tracking kernel [(m/s)²])"""
     scale: float = 1.0
     """strength of the extrinsic reward: the summed terms are multiplied by it (seed 001's curriculum)"""
-    tracking_sigma: float = 0.25
-    """σ² of the exponential tracking kernels [(m/s)²]"""
-    air_time_target: float = 0.5
-    """the air time that feet_air_time rewards beyond [s]"""
-    foot_force_sigma: float = 100.0
-    """σ_F² of swing_foot_force [N²]"""
-    foot_speed_sigma: float = 0.25
-    """σ_v² of stance_foot_speed [(m/s)²]"""
 
     def for_gait(self, gait: str) -> dict[str, float]:
         """The reward weights a policy of `gait` trains with."""
@@ -141,12 +139,18 @@ class EnvCfg:
 
     def validate(self) -> None:
         from ..robots import get_robot
-        from .gaits import get_gait
+        from .gaits import GAIT_TABLES, get_gait
         from .terrain import get_terrain
 
-        get_robot(self.robot)
-        for g in (self.gait, *self.commands.gaits, *self.action.gait_periods):
-            get_gait(g)
+        legs = get_robot(self.robot).num_feet
+        for g in (self.gait, *self.commands.gaits):
+            get_gait(g, legs)
+        known = {g for table in GAIT_TABLES.values() for g in table}
+        for g in self.action.gait_periods:
+            if g not in known:
+                raise ValueError(
+                    f"gait_periods names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
+                )
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
         if not self.action.period > 0 or bad:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
@@ -165,6 +169,20 @@ class EnvCfg:
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
         # a run saved before per-gait periods played every gait at `period`
         act = ActionCfg(**({"gait_periods": {}} | d.pop("action")))
-        rew = RewardCfg(**d.pop("rewards"))
+        rew = d.pop("rewards")
+        # a run saved before reward params had its kernels' constants as fields
+        old = {
+            "tracking_sigma": ("track_lin_vel_xy_exp", "track_ang_vel_z_exp"),
+            "air_time_target": ("feet_air_time",),
+            "foot_force_sigma": ("swing_foot_force",),
+            "foot_speed_sigma": ("stance_foot_speed",),
+        }
+        params = rew.setdefault("params", {})
+        for key, terms in old.items():
+            if key in rew:
+                v = rew.pop(key)
+                for t in terms:
+                    params.setdefault(t, {})["target" if key == "air_time_target" else "sigma"] = v
+        rew = RewardCfg(**rew)
         d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
         return EnvCfg(**d, commands=cmd, action=act, rewards=rew)

@@ -1,7 +1,8 @@
 """The velocity-tracking task as an rsl_rl VecEnv over a BatchSim.
 
 One `step`: actions → joint targets → physics → state → rewards → terminations → resets → observations.
-Everything is numpy on the CPU; tensors are made once per step at the boundary.
+Everything is numpy on the CPU; tensors are made once per step at the boundary. Joint and foot counts
+come from the robot.
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from ..robots import get_robot
-from . import gaits
+from . import gaits, imitation
 from .commands import VelocityCommand
 from .config import EnvCfg
-from .rewards import get_term
-from .sim import BatchSim
+from .observations import ACTOR_TERMS, PRIVILEGED_TERMS, ObsLayout
+from .rewards import build_terms
+from .sim import BatchSim, build_model, mujoco_id
+from .state import TaskState
 from .terrain import get_terrain
 
 
@@ -40,6 +43,8 @@ class VelocityEnv(VecEnv):
         self.cfg = cfg
         self.device = device
         self.robot = get_robot(cfg.robot)
+        self.gait_names = gaits.gait_names_for(self.robot.num_feet)
+        """the gaits this robot's leg count has; a gait index points into it"""
         self.rng = np.random.default_rng(cfg.seed)
         self.terrain = get_terrain(cfg.terrain)
         self.friction = self.rng.uniform(*cfg.friction, cfg.num_envs).astype(np.float32)
@@ -49,9 +54,9 @@ class VelocityEnv(VecEnv):
         self.dt = self.sim.dt
         self.max_episode_length = int(round(cfg.episode_s / self.dt))
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
-        self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.rng)
-        self.gait_offsets, self.gait_duty = gaits.gait_tables()
-        self.gait_period = np.array([self.cfg.action.period_for(g) for g in gaits.GAIT_NAMES], np.float32)
+        self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.gait_names, self.rng)
+        self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
+        self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
         """nominal period of each gait [s], indexed like the gait tables"""
 
         m = self.sim.model
@@ -61,45 +66,46 @@ class VelocityEnv(VecEnv):
         self.foot_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.foot_sensors])
         self.trunk_idx = self.sim.sensor(self.robot.trunk_sensor)
         self.undesired_idx = np.concatenate(
-            [self.sim.sensor(s) for s in self.robot.undesired_contact_sensors]
+            [self.sim.sensor(s) for s in self.robot.undesired_contact_sensors] or [np.zeros(0, np.int64)]
         )
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
-        # each term's weight per gait (G,), looked up per world: a gait-conditioned policy's worlds differ
-        per_gait = [cfg.rewards.for_gait(g) for g in gaits.GAIT_NAMES]
-        names = [
-            n for n in dict.fromkeys(k for w in per_gait for k in w) if any(w.get(n, 0.0) for w in per_gait)
-        ]
-        self.reward_terms = [
-            (n, get_term(n), np.array([w.get(n, 0.0) * self.dt for w in per_gait], np.float32)) for n in names
-        ]
+        self.reward_terms = build_terms(cfg.rewards, self.gait_names, self.dt)
+        self.feet_table = imitation.reference_feet_table(m, self.robot, self.sim.qpos0, self.foot_site_ids)
 
-        n = self.num_envs
+        n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)
-        self.u = np.zeros((n, 12), np.float32)
-        self.feedback = np.zeros((n, 12), np.float32)
-        self.last_feedback = np.zeros((n, 12), np.float32)
-        self.last_dq = np.zeros((n, 12), np.float32)
-        self.air_time = np.zeros((n, 4), np.float32)
+        self.u = np.zeros((n, nj), np.float32)
+        self.feedback = np.zeros((n, nj), np.float32)
+        self.last_feedback = np.zeros((n, nj), np.float32)
+        self.last_dq = np.zeros((n, nj), np.float32)
+        self.air_time = np.zeros((n, nf), np.float32)
         self.heading_target = np.zeros(n, np.float32)
         """world-frame heading the command asks for: the start heading plus the integrated yaw-rate command [rad]"""
-        self.last_air_time = np.zeros((n, 4), np.float32)
-        self.first_contact = np.zeros((n, 4), bool)
-        self.episode_sums = {name: np.zeros(n, np.float32) for name, _, _ in self.reward_terms}
+        self.last_air_time = np.zeros((n, nf), np.float32)
+        self.first_contact = np.zeros((n, nf), bool)
+        self.episode_sums = {t.name: np.zeros(n, np.float32) for t in self.reward_terms}
         self.unstable_count = 0
         self.step_listeners: list[Callable[[VelocityEnv], None]] = []
         """called after every step with the env (the frame stream subscribes here)"""
         self.last_rewards: dict[str, np.ndarray] = {}
         self._compute_phase()
+        self.last_a_ff = self.a_ff
         self.reset_worlds(np.arange(n))
         self.command.sample(np.arange(n))
         self._read_state()
+        self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
+        self.critic_obs = ObsLayout(ACTOR_TERMS + PRIVILEGED_TERMS, self.state)
         self._obs = self._observations()
+
+    def obs_slice(self, name: str) -> slice:
+        """The actor observation's columns of term `name` (see core.observations)."""
+        return self.actor_obs.slice(name)
 
     # -- the gait clock and the feedforward --------------------------------------------------------
     def _build_sim(self) -> None:
         """(Re)build the batched physics on `self.terrain`; the model's layout never changes with the terrain."""
-        model = self.robot.load_model(self.terrain)
+        model = build_model(self.robot, self.terrain)
         self.sim = BatchSim(self.robot, self.cfg.num_envs, self.cfg.decimation, self.cfg.nthread, model)
         if self.terrain.friction is not None:
             self.friction[:] = self.terrain.friction
@@ -109,10 +115,11 @@ class VelocityEnv(VecEnv):
             fr[:, mujoco_id(model, "geom", s), 0] = self.friction
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
+        self.trunk_body = int(model.jnt_bodyid[0])
         self.foot_pos = self.site_xpos[:, self.foot_site_ids].astype(np.float32)
-        """world positions of the feet (N, 4, 3) [m]"""
+        """world positions of the feet (N, feet, 3) [m]"""
         self.foot_vel = np.zeros_like(self.foot_pos)
-        """world velocities of the feet over the last env step (N, 4, 3) [m/s]"""
+        """world velocities of the feet over the last env step (N, feet, 3) [m/s]"""
 
     def set_terrain(self, name: str) -> None:
         """Move every world onto another terrain (a curriculum stage); all worlds restart."""
@@ -133,11 +140,11 @@ class VelocityEnv(VecEnv):
         self.desired_contacts = gaits.desired_contact(self.phase, self.duty)
         amp = self.cfg.action.amplitude * self.command.amplitude_scale
         self.lift = gaits.swing_lift(self.phase, self.duty, self.cfg.action.swing_lead) * amp[:, None]
-        """each foot's reference lift, as thigh flexion [rad] (the imitation reference reads it)"""
-        self.a_ff = gaits.lift_to_joints(self.lift, self.robot.swing_dirs)
+        """each foot's reference lift, as swing-joint flexion [rad] (the imitation reference reads it)"""
+        self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)
 
     def joint_targets(self, u: np.ndarray) -> np.ndarray:
-        """Map the policy output u (N, 12) to PD targets; sets `feedback`, the learned part [rad]."""
+        """Map the policy output u (N, joints) to PD targets; sets `feedback`, the learned part [rad]."""
         a = self.cfg.action
         if a.kind == "instruction":
             self.feedback = a.bound * np.tanh(u)
@@ -171,17 +178,17 @@ class VelocityEnv(VecEnv):
         self.episode_length_buf += 1
         self.last_a_ff = self.a_ff
         self.last_dq = self.dq
-        self._read_state()
         self._compute_phase()
+        self._read_state()
 
         reward = np.zeros(self.num_envs, np.float32)
         self.last_rewards = {}
         g = self.command.gait_idx
-        for name, fn, w in self.reward_terms:
-            r = (fn(self) * w[g]).astype(np.float32)
+        for term in self.reward_terms:
+            r = (term(self.state) * term.weights[g]).astype(np.float32)
             r[unstable] = 0.0
-            self.last_rewards[name] = r
-            self.episode_sums[name] += r
+            self.last_rewards[term.name] = r
+            self.episode_sums[term.name] += r
             reward += r
         reward *= self.cfg.rewards.scale
 
@@ -198,8 +205,8 @@ class VelocityEnv(VecEnv):
             extras["episode"] = self._episode_log(ids, unstable.size)
             self.reset_worlds(ids)
             self.command.sample(ids)
-            self._read_state()
             self._compute_phase()
+            self._read_state()
         self._obs = self._observations()
         for listener in self.step_listeners:
             listener(self)
@@ -225,7 +232,7 @@ class VelocityEnv(VecEnv):
         qpos[:, 2] = self.robot.base_height + 0.03 + self.terrain.roughness_cm / 100.0
         yaw = self.rng.uniform(-np.pi, np.pi, k)
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
-        qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, 12))
+        qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
         qvel = self.rng.uniform(-0.2, 0.2, (k, self.sim.model.nv))
         self.sim.set_state(ids, qpos, qvel)
         self.sim.ctrl[ids] = qpos[:, 7:]
@@ -241,12 +248,13 @@ class VelocityEnv(VecEnv):
     def reset_now(self, ids: np.ndarray) -> TensorDict:
         """Reset worlds `ids` outside a step (a user's Reset, an evaluation's start); return fresh observations."""
         self.reset_worlds(np.asarray(ids, dtype=np.int64))
-        self._read_state()
         self._compute_phase()
+        self._read_state()
         self._obs = self._observations()
         return self._obs
 
     def _read_state(self) -> None:
+        """Read the sim into the env's arrays and the terms' `TaskState` (after `_compute_phase`)."""
         s = self.sim
         self.sensordata = s.sensordata
         self.q = s.qpos[:, 7:].astype(np.float32)
@@ -260,55 +268,54 @@ class VelocityEnv(VecEnv):
         self.yaw = yaw_of(s.qpos[:, 3:7]).astype(np.float32)
         self.torques = s.actuator_force.astype(np.float32)
         self.undesired_contacts = s.sensordata[:, self.undesired_idx] > 1.0
-        contacts = s.sensordata[:, self.foot_idx] > 1.0
+        foot_force = s.sensordata[:, self.foot_idx]
+        contacts = foot_force > 1.0
         self.first_contact = (self.air_time > 0) & contacts
         self.last_air_time = self.air_time.copy()
         self.air_time = np.where(contacts, 0.0, self.air_time + self.dt).astype(np.float32)
         self.contacts = contacts
         self.cmd = self.command.cmd
+        c = self.command
+        self.state = TaskState(
+            dt=self.dt,
+            cmd=self.cmd,
+            period_scale=c.period_scale,
+            amplitude_scale=c.amplitude_scale,
+            gait_onehot=np.eye(len(self.gait_names), dtype=np.float32)[c.gait_idx],
+            q=self.q,
+            q0=self.q0,
+            dq=self.dq,
+            last_dq=self.last_dq,
+            feedback=self.feedback,
+            last_feedback=self.last_feedback,
+            a_ff=self.a_ff,
+            last_a_ff=self.last_a_ff,
+            torques=self.torques,
+            phase=self.phase,
+            lift=self.lift,
+            desired_contacts=self.desired_contacts,
+            contacts=contacts,
+            first_contact=self.first_contact,
+            last_air_time=self.last_air_time,
+            foot_force=foot_force,
+            foot_vel=self.foot_vel,
+            feet_trunk=imitation.feet_in_trunk(
+                self.site_xpos[:, self.foot_site_ids], s.xpos[:, self.trunk_body], s.xmat[:, self.trunk_body]
+            ),
+            ref_feet_trunk=imitation.reference_feet(self.feet_table, self.lift),
+            undesired_contacts=self.undesired_contacts,
+            base_lin_vel=self.base_lin_vel,
+            base_ang_vel=self.base_ang_vel,
+            world_lin_vel=self.world_lin_vel,
+            projected_gravity=self.projected_gravity,
+            height=self.height,
+            base_height=self.robot.base_height,
+            yaw=self.yaw,
+            heading_target=self.heading_target,
+            friction=self.friction,
+        )
 
     def _observations(self) -> TensorDict:
-        c = self.command
-        gait_onehot = np.eye(len(gaits.GAIT_NAMES), dtype=np.float32)[c.gait_idx]
-        two_pi_phase = 2 * np.pi * self.phase
-        actor = np.concatenate(
-            [
-                self.base_ang_vel * 0.25,
-                self.projected_gravity,
-                self.cmd * np.array([2.0, 2.0, 0.25], np.float32),
-                c.period_scale[:, None],
-                c.amplitude_scale[:, None],
-                gait_onehot,
-                self.q - self.q0,
-                self.dq * 0.05,
-                self.feedback,
-                np.sin(two_pi_phase),
-                np.cos(two_pi_phase),
-                self.a_ff,
-            ],
-            axis=1,
-            dtype=np.float32,
-        )
-        privileged = np.concatenate(
-            [
-                self.base_lin_vel * 2.0,
-                (self.height - self.robot.base_height)[:, None],
-                self.contacts.astype(np.float32),
-                self.friction[:, None],
-            ],
-            axis=1,
-            dtype=np.float32,
-        )
-        actor_t = torch.from_numpy(actor)
-        critic_t = torch.cat([actor_t, torch.from_numpy(privileged)], dim=1)
-        return TensorDict({"actor": actor_t, "critic": critic_t}, batch_size=[self.num_envs])
-
-
-def mujoco_id(model, kind: str, name: str) -> int:
-    import mujoco
-
-    obj = {"geom": mujoco.mjtObj.mjOBJ_GEOM, "site": mujoco.mjtObj.mjOBJ_SITE}[kind]
-    i = mujoco.mj_name2id(model, obj, name)
-    if i < 0:
-        raise ValueError(f"no {kind} {name!r} in model")
-    return i
+        actor = torch.from_numpy(self.actor_obs.compute(self.state))
+        critic = torch.from_numpy(self.critic_obs.compute(self.state))
+        return TensorDict({"actor": actor, "critic": critic}, batch_size=[self.num_envs])

@@ -1,8 +1,9 @@
 """The frame stream: what the viewer and the recorder see of the simulation.
 
-A `Frame` is the state of K shown worlds at one instant, plus the scalars the plots need. The stream
-subscribes to the env's step listeners and hands frames to sinks: a viewer takes the latest frame at most
-`rate` times per second of wall clock, a recorder takes every step. Replay builds the same frames from a file.
+A `Frame` is the state of K shown worlds at one instant, plus the scalars the plots and panels need. The
+stream subscribes to the env's step listeners and hands frames to sinks: a viewer takes the latest frame
+at most `rate` times per second of wall clock, a recorder takes every step. Replay reads the same frames
+back from a file (core.recording).
 """
 
 from __future__ import annotations
@@ -16,10 +17,6 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from .gaits import GAIT_NAMES
-
-COMMAND_LABELS = ("vx", "vy", "yaw rate", "period", "amplitude")
-
 
 @dataclass
 class Frame:
@@ -32,44 +29,58 @@ class Frame:
     qpos: np.ndarray
     """(K, nq) generalized positions (MuJoCo order, wxyz root quaternion)"""
     command: np.ndarray
-    """(K, 5) vx [m/s], vy [m/s], yaw rate [rad/s], period scale, amplitude scale"""
+    """(K, len(COMMANDS)) the command columns of core.commands.COMMANDS"""
     gait: list[str]
     """gait name per shown world"""
     velocity: np.ndarray
     """(K, 3) measured body-frame vx, vy [m/s] and yaw rate [rad/s]"""
     torques: np.ndarray
-    """(K, 12) actuator torques [N·m]"""
+    """(K, joints) actuator torques [N·m]"""
     contacts: np.ndarray
-    """(K, 4) foot contacts"""
+    """(K, feet) foot contacts"""
     rewards: dict[str, float] = field(default_factory=dict)
     """each reward term's mean over all worlds, per second of sim"""
     latents: np.ndarray | None = None
     """(K, H) activations of the policy's last hidden layer, when a policy is attached"""
     iteration: int | None = None
     """training iteration, when training"""
+    status: dict[str, float] = field(default_factory=dict)
+    """the training status at this frame (iteration, steps/s, mean reward and episode length, fraction done)"""
+
+
+@dataclass
+class Embedding:
+    points: np.ndarray
+    """(M, 2) embedded latents"""
+    labels: list[str]
+    """one label per point, in input order"""
 
 
 def frame_from_env(
-    env, worlds: np.ndarray, t: float, step: int, latents: np.ndarray | None, iteration: int | None
+    env,
+    worlds: np.ndarray,
+    t: float,
+    step: int,
+    latents: np.ndarray | None,
+    iteration: int | None,
+    status: dict,
 ) -> Frame:
     c = env.command
-    cmd = np.concatenate(
-        [c.cmd[worlds], c.period_scale[worlds, None], c.amplitude_scale[worlds, None]], axis=1
-    )
     vel = np.concatenate([env.base_lin_vel[worlds, :2], env.base_ang_vel[worlds, 2:3]], axis=1)
     return Frame(
         t=t,
         step=step,
         worlds=worlds.copy(),
         qpos=env.sim.qpos[worlds].copy(),
-        command=cmd.astype(np.float32),
-        gait=[GAIT_NAMES[i] for i in c.gait_idx[worlds]],
+        command=c.values[worlds].astype(np.float32),
+        gait=[env.gait_names[i] for i in c.gait_idx[worlds]],
         velocity=vel.astype(np.float32),
         torques=env.torques[worlds].copy(),
         contacts=env.contacts[worlds].copy(),
         rewards={k: float(v.mean() / env.dt) for k, v in env.last_rewards.items()},
         latents=None if latents is None else np.asarray(latents[worlds], dtype=np.float32),
         iteration=iteration,
+        status=dict(status),
     )
 
 
@@ -136,12 +147,18 @@ class Sink:
 
 
 class FrameStream:
-    """Turns env steps into frames for its sinks; attach with `env.step_listeners.append(stream)`."""
+    """Turns env steps into frames for its sinks; attach with `env.step_listeners.append(stream)`.
 
-    def __init__(self, num_shown: int, num_envs: int):
-        self.worlds = np.arange(min(num_shown, num_envs))
+    `latent_source` and `status` are set by whoever wires the session (the lab, `leglab train`): the
+    stream itself knows nothing of trainers or policies.
+    """
+
+    def __init__(self, worlds: np.ndarray):
+        self.worlds = np.asarray(worlds, dtype=np.int64)
         self.sinks: list[Sink] = []
         self.latent_source: Callable[[], np.ndarray | None] = lambda: None
+        self.status: dict[str, float] = {}
+        """the latest training status, copied into every frame"""
         self.iteration: int | None = None
         self.step = 0
         self.lock = threading.Lock()
@@ -171,9 +188,20 @@ class FrameStream:
                 s.due = max(s.due + 1.0 / s.rate, now - 0.5 / s.rate)
             if frame is None:
                 frame = frame_from_env(
-                    env, self.worlds, self.step * env.dt, self.step, self.latent_source(), self.iteration
+                    env,
+                    self.worlds,
+                    self.step * env.dt,
+                    self.step,
+                    self.latent_source(),
+                    self.iteration,
+                    self.status,
                 )
             s.push(frame)
+
+
+def shown_worlds(num_shown: int, num_envs: int) -> np.ndarray:
+    """The worlds a session shows and records: the first `num_shown`."""
+    return np.arange(min(num_shown, num_envs))
 
 
 class LatestFrame:

@@ -2,8 +2,8 @@
 
 Each leg i runs a phase φ_i = frac(t / T + offset_i). A leg is in stance while φ_i < duty and in
 swing after, where the feedforward lifts the foot along `swing_profile`. Gaits differ only by their
-phase offsets (legs FL, FR, RL, RR) and duty factor, as in MuJoCo Playground's and Walk These Ways'
-phase tables.
+phase offsets and duty factor, as in MuJoCo Playground's and Walk These Ways' phase tables. A table
+belongs to a leg count: a quadruped's offsets are for (FL, FR, RL, RR), a biped's for (left, right).
 """
 
 from __future__ import annotations
@@ -16,15 +16,18 @@ import numpy as np
 @dataclass(frozen=True)
 class Gait:
     name: str
-    offsets: tuple[float, float, float, float]
-    """phase offset of each leg (FL, FR, RL, RR), in cycles"""
+    offsets: tuple[float, ...]
+    """phase offset of each leg, in the robot's `legs` order, in cycles"""
     duty: float
     """fraction of the cycle a foot is on the ground"""
 
 
-GAITS: dict[str, Gait] = {
-    g.name: g
-    for g in (
+def _table(*gaits: Gait) -> dict[str, Gait]:
+    return {g.name: g for g in gaits}
+
+
+GAIT_TABLES: dict[int, dict[str, Gait]] = {
+    4: _table(
         Gait("stand", (0.0, 0.0, 0.0, 0.0), 1.0),
         # lateral-sequence walk in place: one foot at a time, FL → RR → FR → RL
         Gait("step", (0.0, 0.5, 0.75, 0.25), 0.75),
@@ -32,28 +35,50 @@ GAITS: dict[str, Gait] = {
         Gait("pace", (0.0, 0.5, 0.0, 0.5), 0.5),
         Gait("bound", (0.0, 0.0, 0.5, 0.5), 0.5),
         Gait("pronk", (0.0, 0.0, 0.0, 0.0), 0.5),
-    )
+    ),
+    # seed 000's biped gaits by instruction: stepping and walking alternate the legs, hopping keeps them together
+    2: _table(
+        Gait("stand", (0.0, 0.0), 1.0),
+        Gait("step", (0.0, 0.5), 0.5),
+        Gait("walk", (0.0, 0.5), 0.6),
+        Gait("hop", (0.0, 0.0), 0.5),
+    ),
 }
+GAITS = GAIT_TABLES[4]
 GAIT_NAMES: tuple[str, ...] = tuple(GAITS)
+"""the quadruped gaits (the default robot's)"""
 
 
-def get_gait(name: str) -> Gait:
-    if name not in GAITS:
-        raise ValueError(f"unknown gait {name!r}; valid gaits: {', '.join(GAIT_NAMES)}")
-    return GAITS[name]
+def gait_names_for(num_legs: int) -> tuple[str, ...]:
+    return tuple(_gaits_for(num_legs))
 
 
-def gait_tables(names: list[str] | tuple[str, ...] = GAIT_NAMES) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets (G, 4) and duty factors (G,) for vectorised lookup by gait index."""
-    gaits = [get_gait(n) for n in names]
+def _gaits_for(num_legs: int) -> dict[str, Gait]:
+    if num_legs in GAIT_TABLES:
+        return GAIT_TABLES[num_legs]
+    # any other leg count: legs alternate in two groups, or stand
+    alt = tuple(0.5 * (i % 2) for i in range(num_legs))
+    return _table(Gait("stand", (0.0,) * num_legs, 1.0), Gait("step", alt, 0.5))
+
+
+def get_gait(name: str, num_legs: int = 4) -> Gait:
+    table = _gaits_for(num_legs)
+    if name not in table:
+        raise ValueError(f"unknown gait {name!r} for {num_legs} legs; valid gaits: {', '.join(table)}")
+    return table[name]
+
+
+def gait_tables(names: tuple[str, ...], num_legs: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets (G, legs) and duty factors (G,) for vectorised lookup by gait index."""
+    gaits = [get_gait(n, num_legs) for n in names]
     return (
-        np.array([g.offsets for g in gaits], dtype=np.float32),
+        np.array([g.offsets for g in gaits], dtype=np.float32).reshape(len(gaits), num_legs),
         np.array([g.duty for g in gaits], dtype=np.float32),
     )
 
 
 def leg_phases(clock: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """Per-leg phase in [0, 1): clock (N,) in cycles, offsets (N, 4)."""
+    """Per-leg phase in [0, 1): clock (N,) in cycles, offsets (N, legs)."""
     return np.mod(clock[:, None] + offsets, 1.0)
 
 
@@ -61,13 +86,13 @@ def swing_profile(s: np.ndarray) -> np.ndarray:
     """Lift in [0, 1] over swing progress s ∈ [0, 1]: the square root of a half sine, peak at s = 0.5.
 
     It rises steeply at both ends, so the foot leaves and meets the ground on the gait's schedule despite
-    the PD lag (measured: per-foot contact match 0.80 vs 0.75 for a plain half sine, open loop).
+    the PD lag (measured: reports/gaits/NOTES.md).
     """
     return np.sqrt(np.sin(np.pi * np.clip(s, 0.0, 1.0)))
 
 
 def swing_lift(phase: np.ndarray, duty: np.ndarray, lead: float = 0.0) -> np.ndarray:
-    """Lift (N, 4) for each leg; duty (N,) or (N, 1).
+    """Lift (N, legs) for each leg; duty (N,) or (N, 1).
 
     The lift starts `lead` cycles before the schedule's swing (φ = duty − lead) and ends with it (φ = 1):
     a PD-driven foot leaves the ground that much late. Gaits without a swing (duty 1) never lift.
@@ -79,7 +104,7 @@ def swing_lift(phase: np.ndarray, duty: np.ndarray, lead: float = 0.0) -> np.nda
 
 
 def desired_contact(phase: np.ndarray, duty: np.ndarray) -> np.ndarray:
-    """Boolean (N, 4): which feet the gait wants on the ground."""
+    """Boolean (N, legs): which feet the gait wants on the ground."""
     return phase < np.asarray(duty).reshape(-1, 1)
 
 
@@ -87,21 +112,21 @@ def feedforward(
     phase: np.ndarray,
     duty: np.ndarray,
     amplitude: np.ndarray,
-    swing_dirs: tuple[float, float],
+    leg_of_joint: tuple[int, ...],
+    joint_dirs: tuple[float, ...],
     lead: float = 0.0,
 ) -> np.ndarray:
-    """Joint-space feedforward a_ff (N, 12) added to q0: hip 0, thigh and calf flex to lift the foot.
+    """Joint-space feedforward a_ff (N, joints) added to q0.
 
-    amplitude (N,) is the thigh flexion at peak lift [rad]; the calf flexes by swing_dirs[1]/swing_dirs[0] times it,
-    which keeps the foot under the hip while it rises.
+    amplitude (N,) is the swing joint's flexion at peak lift [rad]; every joint of the leg moves by its
+    direction times it (a quadruped's calf by −2, which keeps the foot under the hip while it rises).
     """
     lift = swing_lift(phase, duty, lead) * np.asarray(amplitude, dtype=np.float32).reshape(-1, 1)
-    return lift_to_joints(lift, swing_dirs)
+    return lift_to_joints(lift, leg_of_joint, joint_dirs)
 
 
-def lift_to_joints(lift: np.ndarray, swing_dirs: tuple[float, float]) -> np.ndarray:
-    """Joint offsets (N, 12) for each leg's lift (N, 4) as thigh flexion [rad]; hips stay at 0."""
-    out = np.zeros((lift.shape[0], 4, 3), dtype=np.float32)
-    out[:, :, 1] = swing_dirs[0] * lift
-    out[:, :, 2] = swing_dirs[1] * lift
-    return out.reshape(-1, 12)
+def lift_to_joints(
+    lift: np.ndarray, leg_of_joint: tuple[int, ...], joint_dirs: tuple[float, ...]
+) -> np.ndarray:
+    """Joint offsets (N, joints) for each leg's lift (N, legs), given as the swing joint's flexion [rad]."""
+    return (lift[:, list(leg_of_joint)] * np.asarray(joint_dirs, dtype=np.float32)).astype(np.float32)

@@ -1,12 +1,14 @@
-"""Imitation-learning baselines (IML): the reference, its mimic reward, and seed 001's demonstration and terms.
+"""Imitation-learning baselines (IML): the reference, its mimic reward, and the BC curriculum's demonstration and terms.
 
 Two ways to learn from the same oscillator that instruction learning (INL) feeds forward:
 - **mimic** (seed 000, "Mimic reward for trajectory tracking"): a full joint action space, rewarded for
   tracking the reference q̂ = q0 + a_ff(φ) in joint position and velocity, feet and root (DeepMimic's kernels);
-- **seed 001**: behaviour cloning of a harmonic oscillator x(t) = A cos(ωt) on the thigh (the "shoulder")
-  alone, plus PPO on the rewards inclusion, height, walking and looking direction and speed punishment.
+- **BC curriculum** (seed 001): behaviour cloning of a harmonic oscillator x(t) = A cos(ωt) on the swing
+  joint (the thigh, the seed's "shoulder") alone, plus PPO on the rewards inclusion, height, walking and
+  looking direction and speed punishment.
 
-Every term is a plain function of the env, like those in `rewards.py`, returning (N,) before weight and dt.
+Every term is a plain function of the task state, like those in `rewards.py`, returning (N,) before
+weight and dt.
 """
 
 from __future__ import annotations
@@ -18,86 +20,80 @@ import numpy as np
 import torch
 
 if TYPE_CHECKING:
-    from .env import VelocityEnv
+    from ..robots import RobotCfg
+    from .state import TaskState
 
-# layout of the actor observation (core.env._observations): the per-leg cos(2πφ) columns
-COS_PHASE = slice(57, 61)
 LIFT_GRID = np.linspace(0.0, 1.5, 31, dtype=np.float32)
-"""thigh flexions [rad] at which the reference feet are tabulated (4× the nominal amplitude is 1.0)"""
+"""swing-joint flexions [rad] at which the reference feet are tabulated (4× the nominal amplitude is 1.0)"""
 
 
 # -- the reference motion ---------------------------------------------------------------------------
-def reference_feet_table(env: VelocityEnv) -> np.ndarray:
-    """Foot positions in the trunk frame (len(LIFT_GRID), 4, 3) when every leg is lifted by each grid value.
+def reference_feet_table(
+    model: mujoco.MjModel, robot: RobotCfg, qpos0: np.ndarray, foot_sites: list[int]
+) -> np.ndarray:
+    """Foot positions in the trunk frame (len(LIFT_GRID), feet, 3) when every leg is lifted by each grid value.
 
     A leg's reference foot depends only on its own lift, so one forward-kinematics pass per grid value
     serves all worlds.
     """
-    if getattr(env, "_feet_table", None) is not None:
-        return env._feet_table
-    m = env.sim.model
-    d = mujoco.MjData(m)
-    trunk = m.jnt_bodyid[0]
-    sites = env.foot_site_ids
-    dirs = np.zeros(12, np.float32)
-    dirs[1::3], dirs[2::3] = env.robot.swing_dirs
-    table = np.zeros((LIFT_GRID.size, 4, 3), np.float32)
+    d = mujoco.MjData(model)
+    trunk = model.jnt_bodyid[0]
+    dirs = np.asarray(robot.joint_dirs, np.float32)
+    q0 = np.asarray(robot.default_pose, np.float32)
+    table = np.zeros((LIFT_GRID.size, robot.num_feet, 3), np.float32)
     for k, lift in enumerate(LIFT_GRID):
-        d.qpos[:] = env.sim.qpos0
+        d.qpos[:] = qpos0
         d.qpos[:7] = (0, 0, 0, 1, 0, 0, 0)
-        d.qpos[7:] = env.q0 + dirs * lift
-        mujoco.mj_kinematics(m, d)
-        table[k] = d.site_xpos[sites] - d.xpos[trunk]
-    env._feet_table = table
+        d.qpos[7:] = q0 + dirs * lift
+        mujoco.mj_kinematics(model, d)
+        table[k] = d.site_xpos[foot_sites] - d.xpos[trunk]
     return table
 
 
-def reference_feet(env: VelocityEnv) -> np.ndarray:
-    """Reference foot positions (N, 4, 3) in the trunk frame, from each leg's current reference lift."""
-    table = reference_feet_table(env)
-    x = np.clip(env.lift, LIFT_GRID[0], LIFT_GRID[-1])
+def reference_feet(table: np.ndarray, lift: np.ndarray) -> np.ndarray:
+    """Reference foot positions (N, feet, 3) in the trunk frame, from each leg's current reference lift."""
+    x = np.clip(lift, LIFT_GRID[0], LIFT_GRID[-1])
     i = np.clip(np.searchsorted(LIFT_GRID, x) - 1, 0, LIFT_GRID.size - 2)
     t = ((x - LIFT_GRID[i]) / (LIFT_GRID[i + 1] - LIFT_GRID[i]))[..., None]
-    legs = np.arange(4)[None, :]
+    legs = np.arange(lift.shape[1])[None, :]
     return (1 - t) * table[i, legs] + t * table[i + 1, legs]
 
 
-def actual_feet(env: VelocityEnv) -> np.ndarray:
-    """Measured foot positions (N, 4, 3) in the trunk frame."""
-    trunk = env.sim.model.jnt_bodyid[0]
-    pos = env.site_xpos[:, env.foot_site_ids] - env.sim.xpos[:, trunk, None, :]
-    rot = env.sim.xmat[:, trunk].reshape(-1, 3, 3)
-    return np.einsum("nfi,nij->nfj", pos, rot).astype(np.float32)
+def feet_in_trunk(site_xpos: np.ndarray, trunk_pos: np.ndarray, trunk_mat: np.ndarray) -> np.ndarray:
+    """Foot positions (N, feet, 3) in the trunk frame, from world sites (N, feet, 3) and the trunk's pose."""
+    pos = site_xpos - trunk_pos[:, None, :]
+    return np.einsum("nfi,nij->nfj", pos, trunk_mat.reshape(-1, 3, 3)).astype(np.float32)
 
 
-# -- mimic reward (seed 000; the weights w are RewardCfg weights) -------------------------------------
-def mimic_joint_pos(env: VelocityEnv) -> np.ndarray:
-    return np.exp(-5.0 * np.sum(np.square(env.q0 + env.a_ff - env.q), axis=1))
+# -- mimic reward (seed 000; the weights are RewardCfg weights) --------------------------------------
+def mimic_joint_pos(s: TaskState) -> np.ndarray:
+    return np.exp(-5.0 * np.sum(np.square(s.q0 + s.a_ff - s.q), axis=1))
 
 
-def mimic_joint_vel(env: VelocityEnv) -> np.ndarray:
-    dq_ref = (env.a_ff - env.last_a_ff) / env.dt
-    return np.exp(-0.1 * np.sum(np.square(dq_ref - env.dq), axis=1))
+def mimic_joint_vel(s: TaskState) -> np.ndarray:
+    dq_ref = (s.a_ff - s.last_a_ff) / s.dt
+    return np.exp(-0.1 * np.sum(np.square(dq_ref - s.dq), axis=1))
 
 
-def mimic_end_effector(env: VelocityEnv) -> np.ndarray:
-    err = np.sum(np.square(reference_feet(env) - actual_feet(env)), axis=(1, 2))
+def mimic_end_effector(s: TaskState) -> np.ndarray:
+    err = np.sum(np.square(s.ref_feet_trunk - s.feet_trunk), axis=(1, 2))
     return np.exp(-40.0 * err)
 
 
-def mimic_root_pose(env: VelocityEnv) -> np.ndarray:
+def mimic_root_pose(s: TaskState) -> np.ndarray:
     """Root height at its nominal value and the trunk level (roll and pitch through projected gravity)."""
-    h_err = np.square(env.robot.base_height - env.height)
-    return np.exp(-20.0 * h_err - 10.0 * np.sum(np.square(env.projected_gravity[:, :2]), axis=1))
+    h_err = np.square(s.base_height - s.height)
+    return np.exp(-20.0 * h_err - 10.0 * np.sum(np.square(s.projected_gravity[:, :2]), axis=1))
 
 
-def mimic_root_vel(env: VelocityEnv) -> np.ndarray:
+def mimic_root_vel(s: TaskState) -> np.ndarray:
     """The root's reference velocity is the command: (vx, vy, 0) and yaw rate (0, 0, ω)."""
-    v_ref = np.concatenate([env.cmd[:, :2], np.zeros((env.num_envs, 1), np.float32)], axis=1)
-    w_ref = np.zeros((env.num_envs, 3), np.float32)
-    w_ref[:, 2] = env.cmd[:, 2]
-    v_err = np.sum(np.square(v_ref - env.base_lin_vel), axis=1)
-    w_err = np.sum(np.square(w_ref - env.base_ang_vel), axis=1)
+    n = s.num_envs
+    v_ref = np.concatenate([s.cmd[:, :2], np.zeros((n, 1), np.float32)], axis=1)
+    w_ref = np.zeros((n, 3), np.float32)
+    w_ref[:, 2] = s.cmd[:, 2]
+    v_err = np.sum(np.square(v_ref - s.base_lin_vel), axis=1)
+    w_err = np.sum(np.square(w_ref - s.base_ang_vel), axis=1)
     return np.exp(-2.0 * v_err - 0.2 * w_err)
 
 
@@ -112,40 +108,40 @@ MIMIC_WEIGHTS = {
 }
 
 
-# -- seed 001's terms (its strengths s are RewardCfg weights; its exponents p are 1) -----------------
+# -- the BC curriculum's terms (seed 001; its strengths s are RewardCfg weights, its exponents p are 1) --
 def _wrap(a: np.ndarray) -> np.ndarray:
     return np.mod(a + np.pi, 2 * np.pi) - np.pi
 
 
-def inclusion(env: VelocityEnv) -> np.ndarray:
+def inclusion(s: TaskState) -> np.ndarray:
     """R_i = (h0 − 0.5 h), as the seed writes it, floored at 0."""
-    return np.maximum(env.robot.base_height - 0.5 * env.height, 0.0)
+    return np.maximum(s.base_height - 0.5 * s.height, 0.0)
 
 
-def height(env: VelocityEnv) -> np.ndarray:
+def height(s: TaskState) -> np.ndarray:
     """R_h = 1 − |h̄ − h|, h̄ the nominal trunk height."""
-    return np.maximum(1.0 - np.abs(env.robot.base_height - env.height), 0.0)
+    return np.maximum(1.0 - np.abs(s.base_height - s.height), 0.0)
 
 
-def walk_direction(env: VelocityEnv) -> np.ndarray:
+def walk_direction(s: TaskState) -> np.ndarray:
     """R_w = 1 − |θ_w − θ_target|/π: world-frame direction of travel vs the commanded one (1 when standing)."""
-    target = env.heading_target + np.arctan2(env.cmd[:, 1], env.cmd[:, 0])
-    actual = np.arctan2(env.world_lin_vel[:, 1], env.world_lin_vel[:, 0])
+    target = s.heading_target + np.arctan2(s.cmd[:, 1], s.cmd[:, 0])
+    actual = np.arctan2(s.world_lin_vel[:, 1], s.world_lin_vel[:, 0])
     r = 1.0 - np.abs(_wrap(actual - target)) / np.pi
-    return np.where(np.linalg.norm(env.cmd[:, :2], axis=1) < 0.05, 1.0, r)
+    return np.where(np.linalg.norm(s.cmd[:, :2], axis=1) < 0.05, 1.0, r)
 
 
-def look_direction(env: VelocityEnv) -> np.ndarray:
+def look_direction(s: TaskState) -> np.ndarray:
     """R_l = 1 − θ_l/π, θ_l the angle between the trunk's heading and the commanded look direction."""
-    return 1.0 - np.abs(_wrap(env.yaw - env.heading_target)) / np.pi
+    return 1.0 - np.abs(_wrap(s.yaw - s.heading_target)) / np.pi
 
 
-def speed_punishment(env: VelocityEnv) -> np.ndarray:
+def speed_punishment(s: TaskState) -> np.ndarray:
     """‖v − v_target‖ in the horizontal plane [m/s] (its weight is negative)."""
-    return np.linalg.norm(env.base_lin_vel[:, :2] - env.cmd[:, :2], axis=1)
+    return np.linalg.norm(s.base_lin_vel[:, :2] - s.cmd[:, :2], axis=1)
 
 
-SEED001_WEIGHTS = {
+BC_CURRICULUM_WEIGHTS = {
     "inclusion": 0.1,
     "height": 0.5,
     "walk_direction": 0.5,
@@ -170,14 +166,22 @@ TERMS = {
 }
 
 
-# -- seed 001's demonstration ------------------------------------------------------------------------
-def oscillator_demo(actor_obs: torch.Tensor, amplitude: float, joint_scale: float) -> torch.Tensor:
-    """Joint actions (B, 12) of the demonstration x(t) = A cos(ωt) on each thigh, hip and calf held at q0.
+# -- the BC curriculum's demonstration ---------------------------------------------------------------
+def oscillator_demo(
+    actor_obs: torch.Tensor,
+    cos_phase: slice,
+    swing_joints: tuple[int, ...],
+    num_joints: int,
+    amplitude: float,
+    joint_scale: float,
+) -> torch.Tensor:
+    """Joint actions (B, joints) of the demonstration x(t) = A cos(ωt) on each swing joint, the rest at q0.
 
-    ω is the gait clock's, so each leg's cos(2πφ) in the observation is cos(ωt) at that leg's phase: the
-    demonstration is a function of what the policy sees. Actions are in joint-action units (q − q0)/scale.
+    ω is the gait clock's, so each leg's cos(2πφ) in the observation (columns `cos_phase`) is cos(ωt) at
+    that leg's phase: the demonstration is a function of what the policy sees. Actions are in
+    joint-action units (q − q0)/scale.
     """
-    cos = actor_obs[:, COS_PHASE]
-    u = torch.zeros(actor_obs.shape[0], 12, dtype=actor_obs.dtype, device=actor_obs.device)
-    u[:, 1::3] = amplitude * cos / joint_scale
+    cos = actor_obs[:, cos_phase]
+    u = torch.zeros(actor_obs.shape[0], num_joints, dtype=actor_obs.dtype, device=actor_obs.device)
+    u[:, list(swing_joints)] = amplitude * cos / joint_scale
     return u

@@ -7,6 +7,7 @@ import mujoco.batch
 import numpy as np
 
 from ..robots import RobotCfg
+from .terrain import TerrainCfg, apply_terrain
 
 WARNINGS: list[str] = []
 """MuJoCo's instability warnings, kept instead of printed (the last 100)"""
@@ -96,3 +97,23 @@ class BatchSim:
         self.qpos[ids] = qpos
         self.qvel[ids] = qvel
         self.batch.forward(ids=ids)
+
+
+def build_model(robot: RobotCfg, terrain: TerrainCfg | None = None) -> mujoco.MjModel:
+    """The robot's model on `terrain` (default flat), with its config's PD gains and torque limits."""
+    spec = robot.spec()
+    if terrain is not None:
+        apply_terrain(spec, terrain, robot.floor_geom)
+    return robot.load_model(spec)
+
+
+def mujoco_id(model: mujoco.MjModel, kind: str, name: str) -> int:
+    obj = {
+        "geom": mujoco.mjtObj.mjOBJ_GEOM,
+        "site": mujoco.mjtObj.mjOBJ_SITE,
+        "body": mujoco.mjtObj.mjOBJ_BODY,
+    }[kind]
+    i = mujoco.mj_name2id(model, obj, name)
+    if i < 0:
+        raise ValueError(f"no {kind} {name!r} in model")
+    return i

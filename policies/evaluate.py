@@ -2,30 +2,30 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, field, make_dataclass
 from pathlib import Path
 
 import numpy as np
 from tensordict import TensorDict
 
+from ..core.commands import COMMANDS
 from ..core.config import RewardCfg
 from ..core.env import VelocityEnv
-from ..core.rewards import get_term
+from ..core.rewards import build_terms
 from .checkpoints import latest_checkpoint
 from .policy import Policy, load_policy, run_env_cfg
 
-
-@dataclass
-class EvalCommand:
-    vx: float = 0.5
-    vy: float = 0.0
-    yaw: float = 0.0
-    period_scale: float = 1.0
-    amplitude_scale: float = 1.0
-    gait: str | None = None
-    """None keeps the gait the policy was trained on"""
-    terrain: str | None = None
-    """ground to evaluate on (see leglab.core.terrain); None keeps the run's"""
+EvalCommand = make_dataclass(
+    "EvalCommand",
+    [(f.name, float, field(default=f.default)) for f in COMMANDS]
+    + [("gait", str | None, field(default=None)), ("terrain", str | None, field(default=None))],
+)
+EvalCommand.__module__ = __name__
+EvalCommand.__doc__ = (
+    "The one command every evaluated world is held at: the fields of core.commands.COMMANDS "
+    f"({', '.join(f'{f.name} [{f.unit}]' for f in COMMANDS)}), plus the gait (None keeps the run's) and "
+    "the terrain (None keeps the run's)."
+)
 
 
 def fixed_command_env(
@@ -38,7 +38,7 @@ def fixed_command_env(
 ) -> tuple[VelocityEnv, Policy, TensorDict]:
     """Fresh worlds of a run's task, all held at one command, its latest policy, and the first observations."""
     if seconds <= 0:
-        raise ValueError(f"--seconds must be positive, got {seconds}")
+        raise ValueError(f"the evaluation length must be positive [s], got {seconds}")
     latest_checkpoint(run_dir)  # fail early, with a clear message, when there is none
     cfg = run_env_cfg(run_dir)
     cfg.num_envs, cfg.seed = num_envs, seed
@@ -50,9 +50,8 @@ def fixed_command_env(
     cfg.rewards.scale = 1.0  # a curriculum's reward strength is a training device, not part of the task
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions, checkpoint)
-    c = command
     # a gait-conditioned run draws gaits per world: hold them all at one
-    env.command.set_fixed(c.vx, c.vy, c.yaw, c.period_scale, c.amplitude_scale, c.gait or cfg.gait)
+    env.command.hold({f.name: getattr(command, f.name) for f in COMMANDS}, command.gait or cfg.gait)
     return env, policy, env.reset_now(np.arange(num_envs))
 
 
@@ -70,7 +69,8 @@ def evaluate(
     alive = np.ones(num_envs, bool)
     err = {"vx": [], "vy": [], "yaw": []}
     vx_all, match, reward, task_reward = [], [], [], []
-    task_terms = [(get_term(n), w * env.dt) for n, w in RewardCfg().weights.items() if w != 0.0]
+    # the velocity task's own table, with no per-gait additions: comparable across methods and gaits
+    task_terms = build_terms(RewardCfg(gait_weights={}), env.gait_names, env.dt)
     steps = int(round(seconds / env.dt))
     warm = int(round(warmup_s / env.dt))
     for t in range(steps):
@@ -87,7 +87,8 @@ def evaluate(
         vx_all.append(v[a, 0])
         match.append(np.all(env.contacts[a] == env.desired_contacts[a], axis=1))
         reward.append(rew.numpy()[a])
-        task_reward.append(sum(fn(env)[a] * w for fn, w in task_terms))
+        g = env.command.gait_idx[a]
+        task_reward.append(sum(t(env.state)[a] * t.weights[g] for t in task_terms))
 
     def mean(xs):
         return float(np.mean(np.concatenate(xs))) if xs else float("nan")
@@ -104,7 +105,7 @@ def evaluate(
         "terrain": env.cfg.terrain,
         "checkpoint": str(policy.checkpoint),
         "iteration": policy.iteration,
-        "command": command.__dict__,
+        "command": asdict(command),
         "seconds": seconds,
         "num_envs": num_envs,
         "unstable_resets": int(env.unstable_count),

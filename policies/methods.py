@@ -36,7 +36,7 @@ def configure(method: str, cfg: EnvCfg) -> EnvCfg:
         cfg.rewards.weights = dict(imitation.MIMIC_WEIGHTS)
     elif method == "bc_curriculum":
         cfg.action.kind = "joint"
-        cfg.rewards.weights = dict(imitation.SEED001_WEIGHTS)
+        cfg.rewards.weights = dict(imitation.BC_CURRICULUM_WEIGHTS)
     if method in IML_METHODS:
         cfg.rewards.gait_weights = {}  # their reward tables are whole: no per-gait additions
     return cfg
@@ -70,7 +70,7 @@ def _fixed_start_stages() -> list[Stage]:
     ]
 
 
-def _seed001_stages() -> list[Stage]:
+def _bc_curriculum_stages() -> list[Stage]:
     fixed = _fixed_command()
     speed = CommandCfg(vx=(0.0, 1.0), vy=(0.0, 0.0), yaw=(0.0, 0.0))
     return [
@@ -87,7 +87,7 @@ class CurriculumCfg:
     """our stage lengths = the seed's 10 M / 25 M / 30 M env steps × scale (1/20: 3.25 M in all)"""
     demo_amplitude: float = 0.25
     """A of the thigh oscillator x(t) = A cos(ωt) [rad]; ω = 2π / gait period"""
-    stages: list[Stage] = field(default_factory=_seed001_stages)
+    stages: list[Stage] = field(default_factory=_bc_curriculum_stages)
 
     def boundaries(self) -> list[int]:
         """Env step at which each stage starts."""
@@ -115,9 +115,13 @@ class Curriculum:
         self.stage = -1
         self.history: list[tuple[int, int]] = []
         """(env steps, stage index) at every switch"""
-        joint_scale = env.cfg.action.joint_scale
+        joint_scale, robot = env.cfg.action.joint_scale, env.robot
+        cos_phase = env.obs_slice("phase_cos")
         self.bc = BehaviourCloning(
-            lambda obs: imitation.oscillator_demo(obs, cfg.demo_amplitude, joint_scale), 0.0
+            lambda obs: imitation.oscillator_demo(
+                obs, cos_phase, robot.swing_joints, robot.num_joints, cfg.demo_amplitude, joint_scale
+            ),
+            0.0,
         )
 
     def update(self, steps: int) -> bool:

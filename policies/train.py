@@ -20,7 +20,6 @@ from rsl_rl.utils import logger as rsl_logger
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
-from ..core.recorder import attach
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
 from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
@@ -74,9 +73,22 @@ class IterationStats:
     fraction_done: float
     extras: dict = field(default_factory=dict)
 
+    def as_status(self) -> dict[str, float]:
+        """The numbers a frame carries as its training status (and a recording keeps)."""
+        return {
+            "iteration": float(self.iteration),
+            "steps_per_s": self.steps_per_s,
+            "mean_reward": self.mean_reward,
+            "mean_episode_length": self.mean_episode_length,
+            "fraction_done": self.fraction_done,
+        }
+
 
 class Trainer:
-    """Owns the env and the runner; `run()` trains until the budget is spent, then saves."""
+    """Owns the env and the runner; `run()` trains until the budget is spent, then saves.
+
+    It knows nothing of frame streams or recordings: whoever shows or records a session subscribes to the
+    env's step listeners and to `listeners` (called after every iteration with its stats)."""
 
     def __init__(
         self,
@@ -85,8 +97,6 @@ class Trainer:
         run_dir: Path,
         resume: bool = False,
         quiet: bool = False,
-        record: bool = True,
-        num_shown: int = 16,
         method: str = "inl",
         curriculum: CurriculumCfg | None = None,
     ):
@@ -106,12 +116,6 @@ class Trainer:
             self.resumed_from = latest_checkpoint(self.run_dir)
             self.runner.load(str(self.resumed_from))
             self.runner.current_learning_iteration += 1
-        rrd = self.run_dir / "session.rrd"
-        if record and rrd.exists():  # a resumed run keeps its earlier recordings
-            n = 1
-            while (self.run_dir / f"session.{n}.rrd").exists():
-                n += 1
-            rrd.rename(self.run_dir / f"session.{n}.rrd")
         self.curriculum = None
         curriculum = curriculum or curriculum_for(method)
         if curriculum is not None:
@@ -120,18 +124,12 @@ class Trainer:
         if self.curriculum is not None:
             config["curriculum"] = asdict(self.curriculum.cfg)
             config["curriculum"]["boundaries"] = self.curriculum.cfg.boundaries()
-        config_text = json.dumps(config, indent=2, default=str)
-        (self.run_dir / "config.json").write_text(config_text)
+        self.config_text = json.dumps(config, indent=2, default=str)
+        (self.run_dir / "config.json").write_text(self.config_text)
         if self.curriculum is not None:  # after config.json, which keeps the task's own ranges
             self.curriculum.update(self.steps_done(self.runner.current_learning_iteration))
-        self.stream, self.recorder = attach(
-            self.env, num_shown, rrd if record else None, f"```json\n{config_text}\n```"
-        )
         self.latents = LatentTap(self.env.num_envs)
         self.latents.attach(self.runner.alg.actor)
-        self.stream.latent_source = lambda: self.latents.latest
-        if self.recorder is not None:
-            self.listeners.append(self._record_iteration)
         self.listeners.append(self._write_progress)
         self._hook_logger()
 
@@ -153,17 +151,6 @@ class Trainer:
                 f"{s.iteration},{self.steps_done(s.iteration + 1)},{s.mean_reward:.6g},"
                 f"{s.mean_episode_length:.6g},{s.steps_per_s:.1f},{stage},{bc:.6g}\n"
             )
-
-    def _record_iteration(self, s: IterationStats) -> None:
-        self.stream.iteration = s.iteration
-        self.recorder.log_iteration(
-            s.iteration,
-            {
-                "mean_reward": s.mean_reward,
-                "mean_episode_length": s.mean_episode_length,
-                "steps_per_s": s.steps_per_s,
-            },
-        )
 
     def _hook_logger(self) -> None:
         """Replace rsl_rl's per-iteration printout with a progress line and our listeners."""
@@ -218,9 +205,9 @@ class Trainer:
 
     def run(self, minutes: float | None = None, iterations: int | None = None) -> Path:
         if minutes is not None and minutes <= 0:
-            raise ValueError(f"--minutes must be positive, got {minutes}")
+            raise ValueError(f"the training budget in minutes must be positive, got {minutes}")
         if iterations is not None and iterations <= 0:
-            raise ValueError(f"--iterations must be positive, got {iterations}")
+            raise ValueError(f"the training budget in iterations must be positive, got {iterations}")
         self.budget_s = minutes * 60 if minutes is not None else None
         self.budget_it = iterations if iterations is not None else 10**9
         self.start_it = self.runner.current_learning_iteration
@@ -237,10 +224,6 @@ class Trainer:
         if not self.quiet:
             print()
         return self.save()
-
-    def close(self) -> None:
-        if self.recorder is not None:
-            self.recorder.close()
 
     def save(self) -> Path:
         path = self.run_dir / f"model_{self.runner.current_learning_iteration}.pt"

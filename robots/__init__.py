@@ -1,4 +1,4 @@
-"""Robot descriptions. `get_robot(name)` is the one way in."""
+"""Robot descriptions. `get_robot(name)` is the one way in; `register_robot` adds one (a test's inline model)."""
 
 from .config import RobotCfg
 from .quadruped import QUADRUPED
@@ -12,4 +12,10 @@ def get_robot(name: str) -> RobotCfg:
     return ROBOTS[name]
 
 
-__all__ = ["ROBOTS", "RobotCfg", "get_robot"]
+def register_robot(robot: RobotCfg) -> RobotCfg:
+    """Make `robot` known by its name to every command of this process."""
+    ROBOTS[robot.name] = robot
+    return robot
+
+
+__all__ = ["ROBOTS", "RobotCfg", "get_robot", "register_robot"]

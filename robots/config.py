@@ -1,13 +1,11 @@
-"""Typed robot descriptions: what the simulator and tasks need to know beyond the MJCF."""
+"""Typed robot descriptions: what the simulator and tasks need to know beyond the MJCF. Data only."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import mujoco
-
-from ..core.terrain import TerrainCfg, apply_terrain
 
 HERE = Path(__file__).parent
 
@@ -16,14 +14,14 @@ HERE = Path(__file__).parent
 class RobotCfg:
     name: str
     """robot id used on the command line"""
-    mjcf: Path
-    """MJCF file; its actuators must follow `joint_names` order"""
+    mjcf: Path | None
+    """MJCF file; its actuators must follow `joint_names` order (None: the model is `xml`)"""
     joint_names: tuple[str, ...]
-    """actuated joints, in action order"""
+    """actuated joints, in action order; each starts with its leg's name"""
     default_pose: tuple[float, ...]
     """nominal joint angles q0 [rad], in `joint_names` order"""
     legs: tuple[str, ...] = ("FL", "FR", "RL", "RR")
-    """leg prefixes, in gait phase-table order"""
+    """leg names (joint-name prefixes), in gait phase-table order"""
     foot_sensors: tuple[str, ...] = ("FL_touch", "FR_touch", "RL_touch", "RR_touch")
     """touch sensors on the feet, in `legs` order"""
     foot_sites: tuple[str, ...] = ("FL_foot", "FR_foot", "RL_foot", "RR_foot")
@@ -42,31 +40,102 @@ class RobotCfg:
     """actuator torque limit per joint [N·m]"""
     base_height: float = 0.27
     """nominal trunk height when standing [m]"""
-    swing_dirs: tuple[float, float] = (1.0, -2.0)
-    """feedforward lift direction for (thigh, calf) per unit amplitude; calf flexes twice the thigh"""
+    swing_dirs: tuple[float, ...] = (0.0, 1.0, -2.0)
+    """feedforward lift per unit amplitude of each joint of a leg, in the leg's joint order (hip, thigh,
+    calf): the first joint with direction 1 is the swing joint the amplitude is measured on"""
     floor_geom: str = "floor"
     """the ground geom a terrain replaces with its heightfield"""
-    extra: dict = field(default_factory=dict)
+    xml: str = ""
+    """the MJCF itself, when there is no file (a recorded or an inline robot)"""
+
+    def __post_init__(self) -> None:
+        if len(self.default_pose) != self.num_joints:
+            raise ValueError(
+                f"{self.name}: default_pose has {len(self.default_pose)} angles for {self.num_joints} joints"
+            )
+        for sensors in ("foot_sensors", "foot_sites", "foot_geoms"):
+            if len(getattr(self, sensors)) != self.num_feet:
+                raise ValueError(f"{self.name}: {sensors} must name one per leg ({', '.join(self.legs)})")
+        _ = self.leg_of_joint  # every joint must belong to a leg: raises otherwise
+        if 1.0 not in self.swing_dirs:
+            raise ValueError(f"{self.name}: swing_dirs needs one joint with direction 1 (the swing joint)")
 
     @property
     def num_joints(self) -> int:
         return len(self.joint_names)
 
-    def load_model(self, terrain: TerrainCfg | None = None) -> mujoco.MjModel:
-        """Compile the MJCF on `terrain` (default flat) and write this config's PD gains and torque limits into it."""
+    @property
+    def num_feet(self) -> int:
+        return len(self.legs)
+
+    @property
+    def leg_of_joint(self) -> tuple[int, ...]:
+        """The leg index of each joint, from the joint names' prefixes."""
+        out = []
+        for j in self.joint_names:
+            legs = [i for i, leg in enumerate(self.legs) if j.startswith(leg)]
+            if not legs:
+                raise ValueError(f"{self.name}: joint {j!r} starts with no leg name ({', '.join(self.legs)})")
+            out.append(max(legs, key=lambda i: len(self.legs[i])))
+        return tuple(out)
+
+    @property
+    def joint_dirs(self) -> tuple[float, ...]:
+        """Each joint's feedforward lift per unit amplitude (its leg's `swing_dirs` by position in the leg)."""
+        seen: dict[int, int] = {}
+        out = []
+        for leg in self.leg_of_joint:
+            i = seen.get(leg, 0)
+            seen[leg] = i + 1
+            out.append(self.swing_dirs[i] if i < len(self.swing_dirs) else 0.0)
+        return tuple(out)
+
+    @property
+    def swing_joints(self) -> tuple[int, ...]:
+        """Per leg, the joint whose flexion is the amplitude (the thigh of a three-joint leg)."""
+        dirs, legs = self.joint_dirs, self.leg_of_joint
+        return tuple(
+            next(j for j in range(self.num_joints) if legs[j] == k and dirs[j] == 1.0)
+            for k in range(self.num_feet)
+        )
+
+    def joint_short_names(self) -> list[str]:
+        """Joint names without their leg prefix ("FL_thigh_joint" → "thigh"), for plot legends."""
+        out = []
+        for j, leg in zip(self.joint_names, self.leg_of_joint, strict=True):
+            short = j[len(self.legs[leg]) :].strip("_")
+            out.append(short.removesuffix("_joint") or j)
+        return out
+
+    def spec(self) -> mujoco.MjSpec:
+        """The model as an editable spec; a malformed MJCF is a ValueError naming the file."""
         try:
-            spec = mujoco.MjSpec.from_file(str(self.mjcf))
-            if terrain is not None:
-                apply_terrain(spec, terrain, self.floor_geom)
-            model = spec.compile()
+            if self.xml:
+                return mujoco.MjSpec.from_string(self.xml)
+            return mujoco.MjSpec.from_file(str(self.mjcf))
         except Exception as e:  # mujoco raises ValueError with the parser's message
-            raise ValueError(f"cannot load MJCF {self.mjcf}: {e}") from e
+            raise ValueError(f"cannot load MJCF {self.mjcf or self.name}: {e}") from e
+
+    def mjcf_text(self) -> str:
+        return self.xml or Path(self.mjcf).read_text()
+
+    def load_model(self, spec: mujoco.MjSpec | None = None) -> mujoco.MjModel:
+        """Compile the MJCF (or an edited `spec` of it) and write this config's PD gains and torque limits."""
+        try:
+            model = (spec or self.spec()).compile()
+        except Exception as e:
+            raise ValueError(f"cannot load MJCF {self.mjcf or self.name}: {e}") from e
         return self.apply_gains(model)
 
     def apply_gains(self, model: mujoco.MjModel) -> mujoco.MjModel:
         if model.nu != self.num_joints:
             raise ValueError(
                 f"{self.name}: MJCF has {model.nu} actuators, config lists {self.num_joints} joints"
+            )
+        if model.nq != 7 + self.num_joints:
+            raise ValueError(
+                f"{self.name}: the model needs a free joint and the {self.num_joints} actuated joints alone "
+                f"(nq {model.nq}, expected {7 + self.num_joints})"
             )
         for i, jname in enumerate(self.joint_names):
             jid = model.actuator_trnid[i, 0]
@@ -82,3 +151,15 @@ class RobotCfg:
                 model.actuator_forcelimited[i] = 1
                 model.actuator_forcerange[i] = (-self.torque_limits[i], self.torque_limits[i])
         return model
+
+    def to_dict(self) -> dict:
+        """JSON-ready, with the MJCF text inlined: a recording replays the robot without its file."""
+        d = asdict(self)
+        d["mjcf"], d["xml"] = None, self.mjcf_text()
+        return d
+
+    @staticmethod
+    def from_dict(d: dict) -> RobotCfg:
+        names = {f.name for f in fields(RobotCfg)}
+        d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items() if k in names}
+        return RobotCfg(**d)

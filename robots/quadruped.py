@@ -14,4 +14,5 @@ QUADRUPED = RobotCfg(
     kd=(1.0,) * 12,
     torque_limits=(23.7, 23.7, 45.43) * 4,
     base_height=0.27,
+    swing_dirs=(0.0, 1.0, -2.0),
 )

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import leglab  # noqa: F401  (sets MUJOCO_GL before any test loads mujoco)
 
 
 @pytest.fixture

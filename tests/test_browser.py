@@ -6,7 +6,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from leglab.app.bench_browser import (
+from leglab.app.bench.browser import (
     CHROMIUM,
     FLAGS,
     FPS_JS,
@@ -18,8 +18,8 @@ from leglab.app.bench_browser import (
     steer_first,
     timed_vx_change,
 )
-from leglab.app.lab import Lab
-from leglab.app.viewer import Viewer, free_port
+from leglab.app.lab.live import Lab
+from leglab.app.lab.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
 from leglab.policies.ppo_cfg import PPOCfg
 
@@ -133,12 +133,12 @@ def test_gait_dropdown_switches_the_selected_worlds_gait(lab_page):
 
 def test_out_of_range_value_from_a_page_is_clamped_on_the_server(lab_page):
     lab, _, _ = lab_page
-    from leglab.app.lab import Change
+    from leglab.app.lab.source import Change
 
     got = []
-    lab.queue.put(Change("command", np.array([0]), "vx", 7.5, got.append))
-    lab.queue.put(Change("command", np.array([0]), "amplitude", -3.0, got.append))
-    lab.queue.put(Change("command", np.array([0]), "vx", float("nan"), got.append))
+    lab.queue.put(Change("vx", 7.5, np.array([0]), got.append))
+    lab.queue.put(Change("amplitude", -3.0, np.array([0]), got.append))
+    lab.queue.put(Change("vx", float("nan"), np.array([0]), got.append))
     deadline = time.time() + 5
     while len(got) < 3 and time.time() < deadline:
         time.sleep(0.01)
@@ -215,13 +215,16 @@ def test_page_frame_rate(lab_page, capsys):
 @pytest.fixture(scope="module")
 def replay_page(browser, lab_page, tmp_path_factory):
     from leglab.app.cli import main
-    from leglab.app.replay import read_recording
+    from leglab.app.lab.replay import ReplaySource
+    from leglab.core.recording import read_recording
 
     lab, _, _ = lab_page
     lab.paused.set()  # the live lab's training would only slow this module's replay down
     d = tmp_path_factory.mktemp("replay") / "run"
     assert main(["train", "--num-envs", "16", "--iterations", "4", "--run-dir", str(d)]) == 0
-    viewer = Viewer(port=free_port(), replay=read_recording(d / "session.rrd"))
+    source = ReplaySource(read_recording(d / "session.rrd"))
+    viewer = Viewer(source, port=free_port())
+    source.start()
     viewer.start()
     ctx = browser.new_context(viewport={"width": 1280, "height": 800})
     page = ctx.new_page()
@@ -230,13 +233,14 @@ def replay_page(browser, lab_page, tmp_path_factory):
     yield viewer, page, d
     ctx.close()
     viewer.stop()
+    source.shutdown()
 
 
 def test_replay_timeline_slider_moves_the_robot(replay_page):
     viewer, page, _ = replay_page
     page.locator("label", has_text="Pause").first.click()  # pause, then seek by hand
     deadline = time.time() + 10
-    while not viewer.replay.paused.is_set():
+    while not viewer.source.paused.is_set():
         assert time.time() < deadline
         time.sleep(0.05)
     text = page.inner_text("body")
@@ -244,8 +248,8 @@ def test_replay_timeline_slider_moves_the_robot(replay_page):
     # the box shows the frame the replay stopped on (it showed the last panel tick's time, up to 0.2 s
     # before; typing that stale value changed nothing, so the page sent no seek)
     box, deadline = number_input(page, "time"), time.time() + 10
-    while abs(float(box.input_value() or "nan") - round(viewer.replay.t, 2)) > 1e-6:
-        assert time.time() < deadline, f"paused at {viewer.replay.t:.2f} s, the box shows {box.input_value()}"
+    while abs(float(box.input_value() or "nan") - round(viewer.source.t, 2)) > 1e-6:
+        assert time.time() < deadline, f"paused at {viewer.source.t:.2f} s, the box shows {box.input_value()}"
         time.sleep(0.05)
     positions = []
     for t in (0.1, 1.5):
@@ -253,12 +257,71 @@ def test_replay_timeline_slider_moves_the_robot(replay_page):
         box.fill(str(t))
         box.press("Enter")
         deadline = time.time() + 10
-        while abs(viewer.replay.t - t) > 0.05:
+        while abs(viewer.source.t - t) > 0.05:
             assert time.time() < deadline, f"seek to {t} s never reached the replay"
             time.sleep(0.05)
         time.sleep(0.5)
         positions.append(viewer.history[-1].qpos[0, :3].copy())
     assert np.linalg.norm(positions[1] - positions[0]) > 0.01, "seeking moved the robot"
+
+
+TSNE_LEGEND_JS = "() => Array.from(document.querySelectorAll('.js-plotly-plot g.legend text.legendtext')).map(e => e.textContent)"
+
+
+def test_replay_shows_the_gaits_contacts_and_tsne_the_live_session_showed(browser, lab_page):
+    # one viewer code path: the live lab and a replay of its own recording drive the same viewer
+    from leglab.app.lab.replay import ReplaySource
+    from leglab.app.lab.source import Change
+    from leglab.core.recording import read_recording
+
+    lab, live_viewer, live_page = lab_page
+    was_paused = lab.paused.is_set()
+    lab.paused.clear()
+    world = int(lab.worlds[0])
+    lab.queue.put(Change("gait", "bound", np.array([world])))
+    deadline = time.time() + 30
+    while lab.env.command.value(world, "gait") != "bound" or lab.tsne.last is None:
+        assert time.time() < deadline, "the gait change or the t-SNE never happened"
+        if lab.tsne.last is None:
+            lab.apply(Change("refresh t-SNE", True))
+        time.sleep(0.5)
+    while not live_page.evaluate(TSNE_LEGEND_JS):
+        assert time.time() < deadline, "the live page never drew the t-SNE"
+        time.sleep(0.2)
+    live_legend = sorted(live_page.evaluate(TSNE_LEGEND_JS))
+    time.sleep(1.0)  # frames with the new gait
+    lab.recorder.flush()
+    if was_paused:
+        lab.paused.set()
+    live = list(live_viewer.history)[-1]
+
+    source = ReplaySource(read_recording(lab.recorder.path))
+    viewer = Viewer(source, port=free_port())
+    source.paused.set()
+    source.seek(source.duration)  # the end of the recording: after the gait change and the snapshot
+    source.start()
+    viewer.start()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = ctx.new_page()
+    try:
+        page.goto(viewer.url)
+        page.get_by_text("Recorded commands").wait_for(timeout=60_000)
+        deadline = time.time() + 30
+        while not (viewer.history and page.evaluate(TSNE_LEGEND_JS)):
+            assert time.time() < deadline, "the replay page never drew its frame and t-SNE"
+            time.sleep(0.2)
+        shown = viewer.history[-1]
+        assert shown.gait[0] == "bound" and shown.gait[1:] == live.gait[1:]
+        assert shown.contacts.shape == live.contacts.shape and shown.contacts.any(), "contacts replay"
+        gait_box = control_row(page, "gait").locator("input").first
+        while gait_box.input_value() != "bound":
+            assert time.time() < deadline, f"the replay page shows gait {gait_box.input_value()!r}"
+            time.sleep(0.2)
+        assert sorted(page.evaluate(TSNE_LEGEND_JS)) == live_legend
+    finally:
+        ctx.close()
+        viewer.stop()
+        source.shutdown()
 
 
 def test_exported_html_opens_offline_and_draws(replay_page, tmp_path):
@@ -281,7 +344,7 @@ def test_exported_html_opens_offline_and_draws(replay_page, tmp_path):
 
 
 def test_bad_checkpoint_choices_are_refused_and_the_running_policy_stays(lab_page):
-    from leglab.app.lab import Change
+    from leglab.app.lab.source import Change
     from leglab.policies.checkpoints import CheckpointError
 
     lab, _, _ = lab_page
@@ -292,7 +355,7 @@ def test_bad_checkpoint_choices_are_refused_and_the_running_policy_stays(lab_pag
     assert "broken/model_3.pt" in lab.checkpoints()
     got = []
     for choice in ("../../etc/passwd", "/etc/hostname", "broken/model_3.pt"):
-        lab.queue.put(Change("checkpoint", value=choice, reply=got.append))
+        lab.queue.put(Change("checkpoint", choice, reply=got.append))
     was_paused = lab.paused.is_set()
     lab.paused.clear()
     deadline = time.time() + 30

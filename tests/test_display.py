@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 from mjviser.conversions import merge_geoms
 
-from leglab.app.display import display_model
+from leglab.app.lab.display import display_model
 
 MJCF = """
 <mujoco>
@@ -34,11 +34,9 @@ MJCF = """
 """
 
 
-def test_display_model_keeps_the_kinematics_with_few_triangles(tmp_path):
-    path = tmp_path / "robot.xml"
-    path.write_text(MJCF)
+def test_display_model_keeps_the_kinematics_with_few_triangles():
     sim = mujoco.MjSpec.from_string(MJCF).compile()
-    shown = display_model(SimpleNamespace(mjcf=path))
+    shown = display_model(SimpleNamespace(spec=lambda: mujoco.MjSpec.from_string(MJCF)))
 
     assert mujoco.mjtGeom.mjGEOM_PLANE not in shown.geom_type  # the viewer draws its own ground
     assert shown.nbody == sim.nbody and shown.nq == sim.nq

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from leglab.app.tsne import TsneWorker, embed
+from leglab.app.lab.tsne import TsneWorker, embed
 from leglab.core.config import EnvCfg
 from leglab.core.env import VelocityEnv
-from leglab.core.frames import FrameStream, Kinematics, LatestFrame
+from leglab.core.frames import FrameStream, Kinematics, LatestFrame, shown_worlds
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,7 @@ def env():
 
 
 def test_every_step_sink_sees_every_step_and_throttled_sink_keeps_its_rate(env):
-    stream = FrameStream(num_shown=4, num_envs=env.num_envs)
+    stream = FrameStream(shown_worlds(4, env.num_envs))
     every, slow = [], []
     stream.add_sink(every.append)
     stream.add_sink(slow.append, rate=20.0)
@@ -34,11 +34,11 @@ def test_every_step_sink_sees_every_step_and_throttled_sink_keeps_its_rate(env):
     assert len(slow) >= 0.7 * 20 * elapsed
     f = every[-1]
     assert f.qpos.shape == (4, env.sim.model.nq) and f.command.shape == (4, 5) and f.velocity.shape == (4, 3)
-    assert set(f.rewards) == {n for n, _, _ in env.reward_terms}
+    assert set(f.rewards) == {t.name for t in env.reward_terms}
 
 
 def test_frame_is_a_copy_not_a_view(env):
-    stream = FrameStream(num_shown=2, num_envs=env.num_envs)
+    stream = FrameStream(shown_worlds(2, env.num_envs))
     got = []
     stream.add_sink(got.append)
     env.step_listeners.append(stream)

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from leglab.core import gaits
+from leglab.robots import get_robot
 
-LEGS = ("FL", "FR", "RL", "RR")
+LEGS = get_robot("quadruped").legs
 
 
 def contact_pattern(name: str, n: int = 200) -> np.ndarray:
@@ -61,7 +62,9 @@ def test_feedforward_lifts_only_in_swing():
     n = 100
     clock = np.linspace(0, 1, n, endpoint=False, dtype=np.float32)
     phase = gaits.leg_phases(clock, np.tile(np.array(g.offsets, np.float32), (n, 1)))
-    ff = gaits.feedforward(phase, np.full(n, g.duty), np.full(n, 0.25), (1.0, -2.0)).reshape(n, 4, 3)
+    robot = get_robot("quadruped")
+    ff = gaits.feedforward(phase, np.full(n, g.duty), np.full(n, 0.25), robot.leg_of_joint, robot.joint_dirs)
+    ff = ff.reshape(n, 4, 3)
     stance = gaits.desired_contact(phase, np.full(n, g.duty))
     assert np.allclose(ff[stance], 0.0)
     assert ff[..., 1].max() == pytest.approx(0.25, abs=0.01)

@@ -5,6 +5,7 @@ import torch
 from leglab.core import imitation
 from leglab.core.config import EnvCfg
 from leglab.core.env import VelocityEnv
+from leglab.core.state import TaskState
 from leglab.policies.bc import BehaviourCloning
 from leglab.policies.methods import CurriculumCfg, configure
 from leglab.policies.policy import build_actor
@@ -29,47 +30,58 @@ def test_mimic_pose_and_feet_terms_peak_on_the_reference(mimic_env):
     env._compute_phase()
     _pose_at_reference(env)
     assert env.lift.max() > 0.1  # some feet are up
-    np.testing.assert_allclose(imitation.actual_feet(env), imitation.reference_feet(env), atol=2e-3)
-    assert imitation.mimic_joint_pos(env) == pytest.approx(np.ones(8), abs=1e-5)
-    assert imitation.mimic_end_effector(env).min() > 0.99
+    np.testing.assert_allclose(env.state.feet_trunk, env.state.ref_feet_trunk, atol=2e-3)
+    assert imitation.mimic_joint_pos(env.state) == pytest.approx(np.ones(8), abs=1e-5)
+    assert imitation.mimic_end_effector(env.state).min() > 0.99
     # off the reference, both fall
     qpos = env.sim.qpos.copy()
     qpos[:, 8::3] += 0.3
     env.sim.set_state(np.arange(8), qpos, np.zeros_like(env.sim.qvel))
     env._read_state()
-    assert imitation.mimic_joint_pos(env).max() < 0.5
-    assert imitation.mimic_end_effector(env).max() < 0.95
+    assert imitation.mimic_joint_pos(env.state).max() < 0.5
+    assert imitation.mimic_end_effector(env.state).max() < 0.95
 
 
 def test_mimic_root_velocity_is_the_command(mimic_env):
-    env = mimic_env
-    env.cmd = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
-    env.base_lin_vel = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
-    env.base_ang_vel = np.zeros((8, 3), np.float32)
-    assert imitation.mimic_root_vel(env) == pytest.approx(np.ones(8))
-    env.base_lin_vel[:, 0] = 0.0
-    assert imitation.mimic_root_vel(env) == pytest.approx(np.exp(-2 * 0.25) * np.ones(8), rel=1e-5)
+    cmd = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
+    v = np.tile([0.5, 0.0, 0.0], (8, 1)).astype(np.float32)
+    s = TaskState.blank(8, cmd=cmd, base_lin_vel=v)
+    assert imitation.mimic_root_vel(s) == pytest.approx(np.ones(8))
+    s.base_lin_vel[:, 0] = 0.0
+    assert imitation.mimic_root_vel(s) == pytest.approx(np.exp(-2 * 0.25) * np.ones(8), rel=1e-5)
 
 
-def test_seed001_direction_terms():
-    env = VelocityEnv(configure("bc_curriculum", EnvCfg(num_envs=4, seed=0)))
-    env.heading_target = env.yaw.copy()
-    assert imitation.look_direction(env) == pytest.approx(np.ones(4), abs=1e-5)
-    env.heading_target = env.yaw + np.pi
-    assert imitation.look_direction(env) == pytest.approx(np.zeros(4), abs=1e-5)
-    env.heading_target = env.yaw.copy()
-    env.cmd = np.tile([0.5, 0.0, 0.0], (4, 1)).astype(np.float32)
-    c, s = np.cos(env.yaw), np.sin(env.yaw)
-    env.world_lin_vel = np.stack([c, s, 0 * c], axis=1).astype(np.float32) * 0.5  # walking straight ahead
-    assert imitation.walk_direction(env) == pytest.approx(np.ones(4), abs=1e-5)
-    env.world_lin_vel *= -1  # walking backwards
-    assert imitation.walk_direction(env) == pytest.approx(np.zeros(4), abs=1e-5)
+def test_bc_curriculum_direction_terms():
+    yaw = np.array([0.3, -1.0, 2.0, 3.0], np.float32)
+    s = TaskState.blank(4, yaw=yaw, heading_target=yaw.copy())
+    assert imitation.look_direction(s) == pytest.approx(np.ones(4), abs=1e-5)
+    s.heading_target = yaw + np.pi
+    assert imitation.look_direction(s) == pytest.approx(np.zeros(4), abs=1e-5)
+    s.heading_target = yaw.copy()
+    s.cmd = np.tile([0.5, 0.0, 0.0], (4, 1)).astype(np.float32)
+    c, si = np.cos(yaw), np.sin(yaw)
+    s.world_lin_vel = np.stack([c, si, 0 * c], axis=1).astype(np.float32) * 0.5  # walking straight ahead
+    assert imitation.walk_direction(s) == pytest.approx(np.ones(4), abs=1e-5)
+    s.world_lin_vel *= -1  # walking backwards
+    assert imitation.walk_direction(s) == pytest.approx(np.zeros(4), abs=1e-5)
+
+
+def _demo(env: VelocityEnv, obs):
+    robot = env.robot
+    return imitation.oscillator_demo(
+        obs,
+        env.obs_slice("phase_cos"),
+        robot.swing_joints,
+        robot.num_joints,
+        amplitude=0.25,
+        joint_scale=0.25,
+    )
 
 
 def test_demonstration_moves_only_the_thighs_as_a_cosine():
     env = VelocityEnv(configure("bc_curriculum", EnvCfg(num_envs=6, seed=0)))
     obs = env.get_observations()["actor"]
-    u = imitation.oscillator_demo(obs, amplitude=0.25, joint_scale=0.25)
+    u = _demo(env, obs)
     cos = np.cos(2 * np.pi * env.phase)
     np.testing.assert_allclose(u[:, 1::3].numpy(), cos, atol=1e-5)
     assert torch.all(u[:, 0::3] == 0) and torch.all(u[:, 2::3] == 0)
@@ -85,7 +97,7 @@ def test_bc_loss_falls_on_a_fixed_demonstration():
     torch.manual_seed(0)
     actor = build_actor(obs, PPOCfg(), 12)
     actor.update_normalization(obs)
-    bc = BehaviourCloning(lambda o: imitation.oscillator_demo(o, 0.25, 0.25), strength=0.5)
+    bc = BehaviourCloning(lambda o: _demo(env, o), strength=0.5)
     opt = torch.optim.Adam(actor.parameters(), lr=1e-3)
     first = bc.loss(actor, obs).item()
     for _ in range(150):
@@ -123,7 +135,6 @@ def test_curriculum_switches_stages_at_the_configured_steps(tmp_path):
         PPOCfg(),
         tmp_path,
         quiet=True,
-        record=False,
         method="bc_curriculum",
         curriculum=cur,
     )
@@ -136,4 +147,3 @@ def test_curriculum_switches_stages_at_the_configured_steps(tmp_path):
     assert tr.curriculum.history == [(0, 0), (2 * per_it, 1), (7 * per_it, 2)]
     assert tr.env.cfg.terrain == "rough" and tr.env.terrain.rough
     assert tr.runner.alg.symmetry is None and tr.env.cfg.rewards.scale == 1.0
-    tr.close()

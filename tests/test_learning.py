@@ -14,7 +14,7 @@ ITERATIONS = 200  # the command response emerges after ~125 iterations (seed 0);
 
 def test_instructed_trot_learns_to_follow_a_forward_command(tmp_path):
     run = tmp_path / "learn"
-    trainer = Trainer(EnvCfg(num_envs=512, seed=0), PPOCfg(), run, quiet=True, record=False)
+    trainer = Trainer(EnvCfg(num_envs=512, seed=0), PPOCfg(), run, quiet=True)
     trainer.run(iterations=ITERATIONS)
     res = evaluate(run, EvalCommand(vx=0.5), seconds=6.0, num_envs=16)
     assert res["vx_mean"] > 0.2, res

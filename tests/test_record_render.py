@@ -10,7 +10,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from leglab.app.cli import main
-from leglab.app.replay import RecordingError, read_recording
+from leglab.core.recording import RecordingError, read_recording
 
 LEGLAB = [sys.executable, "-m", "leglab"]
 RERUN = Path(sys.executable).parent / "rerun"
@@ -65,7 +65,7 @@ def test_rerun_verifies_the_file(recorded_run):
 
 
 def test_quaternions_are_xyzw(recorded_run):
-    _, frames = read_recording(recorded_run / "session.rrd")
+    frames = read_recording(recorded_run / "session.rrd").frames
     q_wxyz = frames[-1].qpos[0, 3:7]
     for ch in RrdReader(recorded_run / "session.rrd").stream():
         if ch.entity_path == "/world/w0/trunk" and not ch.is_static:
@@ -75,8 +75,10 @@ def test_quaternions_are_xyzw(recorded_run):
 
 
 def test_replay_rebuilds_frames(recorded_run):
-    robot, frames = read_recording(recorded_run / "session.rrd")
-    assert robot == "quadruped" and len(frames) == 72
+    rec = read_recording(recorded_run / "session.rrd")
+    frames = rec.frames
+    assert rec.robot.name == "quadruped" and len(frames) == 72
+    assert rec.robot.num_joints == 12 and "<mujoco" in rec.robot.xml  # the model travels with the file
     assert frames[0].qpos.shape == (16, 19) and frames[0].latents is not None
     assert frames[-1].t > frames[0].t
     assert not np.allclose(frames[0].qpos, frames[-1].qpos), "the robots moved"
@@ -95,15 +97,15 @@ def test_truncated_recording_still_replays(recorded_run, tmp_path):
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(data[: int(len(data) * 0.9)])
     try:
-        _, frames = read_recording(cut)
-        assert len(frames) > 0
+        assert len(read_recording(cut).frames) > 0
     except RecordingError as e:
         assert "cut.rrd" in str(e)
 
 
 def test_sigkill_leaves_a_recording_that_replays(tmp_path, sigkill_training):
     d = sigkill_training(tmp_path / "killed", iterations=500)
-    robot, frames = read_recording(d / "session.rrd")
+    rec = read_recording(d / "session.rrd")
+    robot, frames = rec.robot.name, rec.frames
     assert robot == "quadruped"
     assert len(frames) >= 25 * 24 - 200, "frames up to (about) the kill are there"
 
@@ -186,3 +188,52 @@ def test_export_html_is_one_self_contained_page(recorded_run, tmp_path):
     html = out.read_text()
     assert "playbackPath" in html and "http://" not in html.split("<head>")[1][:2000]
     assert len(html) > 100_000
+
+
+def test_frames_round_trip_through_a_recording_field_by_field(tmp_path):
+    """Everything a frame holds comes back: gaits, contacts, status, latents, rewards; and t-SNE snapshots."""
+    from leglab.app.lab.live import record_session
+    from leglab.core.config import EnvCfg
+    from leglab.core.env import VelocityEnv
+    from leglab.core.frames import Embedding
+
+    cfg = EnvCfg(num_envs=6, seed=1)
+    cfg.commands.gaits = ("trot", "pace", "bound")
+    env = VelocityEnv(cfg)
+    stream, recorder = record_session(env, tmp_path / "session.rrd", 4, "a test")
+    recorder.flush_every = 7  # several flushes, one of them partial
+    frames = []
+    stream.add_sink(frames.append)
+    rng = np.random.default_rng(0)
+    latents = rng.normal(size=(6, 8)).astype(np.float32)
+    stream.latent_source = lambda: latents
+    emb = Embedding(rng.normal(size=(5, 2)).astype(np.float32), ["vx~0", "vx>0.3", "vx~0", "vx<-0.3", "vx~0"])
+    import torch
+
+    for i in range(20):
+        if i == 10:  # training status arrives from iteration 3 on
+            stream.iteration, stream.status = 3, {"iteration": 3.0, "mean_reward": 1.25, "fraction_done": 0.5}
+            recorder.log_tsne(i * env.dt, emb)
+        env.step(torch.from_numpy(rng.normal(size=(6, 12)).astype(np.float32)))
+    recorder.close()
+    assert len({g for f in frames for g in f.gait}) > 1 and any(f.contacts.any() for f in frames)
+
+    rec = read_recording(tmp_path / "session.rrd")
+    assert rec.robot.name == "quadruped" and rec.gait_names == env.gait_names and "a test" in rec.config_text
+    assert len(rec.frames) == len(frames)
+    for a, b in zip(frames, rec.frames, strict=True):
+        assert b.t == pytest.approx(a.t, abs=1e-9) and b.step == a.step and b.iteration == a.iteration
+        np.testing.assert_array_equal(b.worlds, a.worlds)
+        np.testing.assert_array_equal(b.qpos, a.qpos)
+        for name in ("command", "velocity", "torques", "contacts", "latents"):
+            np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+        assert b.gait == a.gait
+        assert b.rewards == pytest.approx(a.rewards)
+        assert set(b.status) == {"iteration", "mean_reward", "fraction_done"}
+        if a.status:
+            assert b.status == pytest.approx(a.status)
+        else:
+            assert all(np.isnan(v) for v in b.status.values())
+    ((t, got),) = rec.tsne
+    assert t == pytest.approx(10 * env.dt) and got.labels == emb.labels
+    np.testing.assert_allclose(got.points, emb.points)

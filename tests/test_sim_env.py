@@ -1,5 +1,4 @@
 import dataclasses
-from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -11,6 +10,7 @@ from leglab.core.config import ActionCfg, EnvCfg
 from leglab.core.env import VelocityEnv
 from leglab.core.gaits import GAIT_NAMES
 from leglab.core.sim import BatchSim
+from leglab.core.state import TaskState
 from leglab.robots import get_robot
 
 
@@ -71,7 +71,7 @@ def test_joint_action_is_q0_plus_scaled_u():
 
 def test_robot_stands_for_five_seconds_under_zero_command():
     env = small_env(gait="stand", action=ActionCfg(kind="joint"))
-    env.command.set_fixed(0.0, 0.0, 0.0)
+    env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
     falls = 0
     for _ in range(int(5.0 / env.dt)):
         env.step(torch.zeros(8, 12))
@@ -110,27 +110,8 @@ def test_observation_groups_and_time_outs():
 
 
 def state(**kw):
-    n = 2
-    base = dict(
-        cmd=np.zeros((n, 3), np.float32),
-        base_lin_vel=np.zeros((n, 3), np.float32),
-        base_ang_vel=np.zeros((n, 3), np.float32),
-        projected_gravity=np.tile([0, 0, -1.0], (n, 1)),
-        feedback=np.zeros((n, 12)),
-        last_feedback=np.zeros((n, 12)),
-        torques=np.zeros((n, 12)),
-        dq=np.zeros((n, 12)),
-        last_dq=np.zeros((n, 12)),
-        dt=0.02,
-        undesired_contacts=np.zeros((n, 4), bool),
-        last_air_time=np.zeros((n, 4)),
-        first_contact=np.zeros((n, 4), bool),
-        contacts=np.ones((n, 4), bool),
-        desired_contacts=np.ones((n, 4), bool),
-        cfg=EnvCfg(),
-    )
-    base.update(kw)
-    return SimpleNamespace(**base)
+    """The task state the reward terms read: built by hand, no env needed."""
+    return TaskState.blank(2, **kw)
 
 
 def test_tracking_rewards_peak_at_the_command():
@@ -190,12 +171,7 @@ def test_gait_contact_counts_matching_feet():
 
 def test_shaped_contact_terms_measure_distance_from_the_schedule():
     want = np.array([[1, 1, 0, 0]] * 2, bool)
-    s = state(
-        sensordata=np.array([[40.0, 40, 0, 0], [40, 40, 40, 40]]),
-        foot_idx=np.arange(4),
-        desired_contacts=want,
-        foot_vel=np.zeros((2, 4, 3)),
-    )
+    s = state(foot_force=np.array([[40.0, 40, 0, 0], [40, 40, 40, 40]]), desired_contacts=want)
     # only the swing feet that push count, each by how hard
     assert np.allclose(rewards.swing_foot_force(s), [0.0, 2.0], atol=1e-6)
     assert np.allclose(rewards.stance_foot_speed(s), 0.0)
@@ -218,7 +194,7 @@ def test_unstable_gaits_train_with_a_stronger_contact_reward():
     assert cfg.rewards.for_gait("trot")["gait_contact"] == 0.5
     assert cfg.rewards.for_gait("pace")["gait_contact"] == 2.0
     pace = VelocityEnv(EnvCfg(num_envs=2, gait="pace"))
-    weights = {name: w for name, _, w in pace.reward_terms}
+    weights = {t.name: t.weights for t in pace.reward_terms}
     g = GAIT_NAMES.index
     assert weights["gait_contact"][g("pace")] == pytest.approx(2.0 * pace.dt)
     assert weights["gait_contact"][g("trot")] == pytest.approx(0.5 * pace.dt)
@@ -243,8 +219,8 @@ def test_a_gait_conditioned_task_draws_each_world_a_gait_and_rewards_it_by_that_
         env.command.gait_idx == GAIT_NAMES.index("pace"),
     )
     # the contact reward per matching foot is 4× larger on a pace world than on a trot world
-    some = rewards.gait_contact(env) > 0
-    per_match = env.last_rewards["gait_contact"][some] / rewards.gait_contact(env)[some]
+    some = rewards.gait_contact(env.state) > 0
+    per_match = env.last_rewards["gait_contact"][some] / rewards.gait_contact(env.state)[some]
     trot, pace = trot[some], pace[some]
     assert trot.any() and pace.any()
     assert np.allclose(per_match[pace], 4 * per_match[trot][0], rtol=1e-4)

@@ -61,7 +61,7 @@ def test_flat_terrain_leaves_the_plane():
 def test_terrain_friction_reaches_every_world_and_the_robot_stands_on_rock():
     env = VelocityEnv(EnvCfg(num_envs=8, terrain="rock", seed=1))
     assert np.all(env.friction == pytest.approx(1.0))
-    env.command.set_fixed(0.0, 0.0, 0.0)
+    env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
     for _ in range(100):
         env.step(torch.zeros(8, 12))
     assert not env.terminated.any()

@@ -1,4 +1,4 @@
-"""The viewer's control refresh, without a browser: it must never put back a value a user just typed."""
+"""The viewer without a browser: refreshed controls come from frames, a page's changes go to the source."""
 
 import time
 from types import SimpleNamespace
@@ -6,9 +6,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from leglab.app.lab import Change, Lab
-from leglab.app.panels import clamped
-from leglab.app.viewer import COMMAND_LABELS, ClientState, Viewer, free_port
+from leglab.app.lab.live import Lab
+from leglab.app.lab.source import Change, clamped
+from leglab.app.lab.viewer import ClientState, Viewer, free_port
+from leglab.core.commands import COMMAND_LABELS
 from leglab.core.config import EnvCfg
 
 
@@ -21,25 +22,59 @@ def viewer(tmp_path):
     lab.shutdown()
 
 
-def test_refresh_leaves_a_users_edit_in_flight_and_shows_the_sims_changes(viewer):
+def test_refresh_comes_from_the_frame_and_leaves_a_users_edit_in_flight(viewer):
     # viser sets a control's value before it calls our callback; a refresh in that window used to write
     # the sim's old value back, and the user's change was lost
+    lab = viewer.source
+    frames = []
+    lab.stream.add_sink(frames.append)
+    lab.env.step(lab.trainer.runner.alg.actor(lab.env.get_observations()).detach())
     st = ClientState(client=None)
-    st.handles = {label: SimpleNamespace(value=None) for label in (*COMMAND_LABELS, "gait")}
-    viewer._sync_commands(st, force=True)
-    world = int(viewer.lab.stream.worlds[0])
-    sim_vx = viewer.lab.env.command.value(world, "vx")
-    assert st.handles["vx"].value == pytest.approx(sim_vx, abs=1e-4)
+    st.handles = {label: SimpleNamespace(value=None) for label in (*COMMAND_LABELS, "gait", "vx actual")}
+    values = lab.control_values(frames[-1], 0)
+    for label, v in values.items():
+        st.refresh(label, v)
+    world = int(lab.worlds[0])
+    assert st.handles["vx"].value == pytest.approx(lab.env.command.value(world, "vx"), abs=1e-4)
+    assert st.handles["gait"].value == lab.env.command.value(world, "gait")
+    assert st.handles["vx actual"].value == pytest.approx(float(lab.env.base_lin_vel[world, 0]), abs=1e-3)
 
     st.handles["vx"].value = 0.77  # the page's edit, not yet queued
-    viewer._sync_commands(st)
+    for label, v in lab.control_values(frames[-1], 0).items():
+        st.refresh(label, v)
     assert st.handles["vx"].value == 0.77
 
-    viewer.lab.env.command.apply([world], "vx", 0.3)  # the sim's value moves (a resample, a change applied)
-    viewer.lab.env.command.apply([world], "gait", "pace")
-    viewer._sync_commands(st)
-    assert st.handles["vx"].value == pytest.approx(0.3)
-    assert st.handles["gait"].value == "pace"
+    lab.env.command.apply([world], "vx", 0.3)  # the sim's value moves (a resample, a change applied)
+    lab.env.command.apply([world], "gait", "pace")
+    lab.env.step(lab.trainer.runner.alg.actor(lab.env.get_observations()).detach())
+    for label, v in lab.control_values(frames[-1], 0).items():
+        st.refresh(label, v)
+    assert st.handles["vx"].value == pytest.approx(0.3) and st.handles["gait"].value == "pace"
+
+
+def test_a_pages_change_reaches_the_source_and_the_servers_own_writes_do_not(viewer):
+    lab = viewer.source
+    # the controls built on the server's shared GUI: the same handles and callbacks a page's GUI gets
+    st = ClientState(client=SimpleNamespace(gui=viewer.server.gui, add_notification=lambda *a, **k: None))
+    controls = {c.label: c for c in lab.controls()}
+    vx, speed = (viewer._add_control(st, controls[label]) for label in ("vx", "speed"))
+    st.handles["vx"] = vx
+    page = SimpleNamespace(client=object())  # an event from a page carries its client
+
+    st.refresh("vx", 0.9)  # a refresh: its callback carries no client, so no change is queued
+    assert vx.value == 0.9 and lab.queue.empty()
+    vx._impl.value = 0.4  # the page's edit, as viser applies it before our callback runs
+    vx._impl.update_cb[0](page)
+    ch = lab.queue.get_nowait()
+    assert ch.label == "vx" and ch.value == 0.4 and list(ch.worlds) == [int(lab.worlds[0])]
+    st.all_worlds = True  # the page's "apply to all": every world
+    vx._impl.update_cb[0](page)
+    assert lab.queue.get_nowait().worlds is None
+
+    speed.value = 2.5  # a playback control acts at once, and a value that is not a number is ignored
+    assert lab.speed == 2.5
+    speed.value = float("nan")
+    assert lab.speed == 2.5
 
 
 def test_a_change_queued_in_the_ppo_update_lands_before_the_next_env_step(tmp_path):
@@ -56,7 +91,7 @@ def test_a_change_queued_in_the_ppo_update_lands_before_the_next_env_step(tmp_pa
         if steps["opt"] == ppo.num_learning_epochs * ppo.num_mini_batches:
             seen["queued"] = steps["env"]
             reply = lambda applied: seen.update(applied=applied, at=steps["env"])  # noqa: E731
-            lab.queue.put(Change("command", np.array([0]), "vx", 0.42, reply))
+            lab.queue.put(Change("vx", 0.42, np.array([0]), reply))
 
     alg.optimizer.register_step_pre_hook(queue_at_last_step)
     lab.start()
@@ -71,12 +106,12 @@ def test_a_change_queued_in_the_ppo_update_lands_before_the_next_env_step(tmp_pa
 
 def test_trails_show_each_worlds_base_path_and_its_foot_positions(viewer):
     frames = []
-    viewer.lab.stream.add_sink(frames.append)
-    viewer.lab.start()
+    viewer.source.stream.add_sink(frames.append)
+    viewer.source.start()
     deadline = time.monotonic() + 60
     while len(frames) < 30 and time.monotonic() < deadline:
         time.sleep(0.05)
-    viewer.lab.paused.set()
+    viewer.source.paused.set()
     frames = frames[:30]
     panel = [i % 6 == 0 or i == len(frames) - 1 for i in range(len(frames))]  # the last one redraws
     for f, plots in zip(frames, panel, strict=True):
@@ -88,25 +123,6 @@ def test_trails_show_each_worlds_base_path_and_its_foot_positions(viewer):
     assert segments.shape == (k * (len(viewer.trails) - 1), 2, 3)
     base = viewer.kin(frames[-1].qpos)[0][:, 1]
     np.testing.assert_allclose(segments[-k:, 1], base, atol=1e-3)
-
-
-def test_a_reply_never_overwrites_a_value_typed_after_its_change(viewer):
-    st = ClientState(client=None)
-    st.handles = {"vx": SimpleNamespace(value=0.3), "apply to all": SimpleNamespace(value=False)}
-    callback = viewer._command_cb(st, "vx")
-
-    callback(None)  # the page sent vx = 0.3
-    first = viewer.lab.queue.get_nowait()
-    st.handles["vx"].value = 0.45  # the user types on before the sim's reply to 0.3 comes back
-    first.reply(viewer.lab.env.command.apply(first.worlds, "vx", first.value))
-    assert st.handles["vx"].value == 0.45  # the old reply wrote 0.3 back, and the 0.45 change was lost
-
-    st.handles["vx"].value = 5.0  # out of range: the page shows what the sim clamped it to
-    callback(None)
-    clamped = viewer.lab.queue.get_nowait()
-    clamped.reply(viewer.lab.env.command.apply(clamped.worlds, "vx", clamped.value))
-    sim_vx = float(viewer.lab.env.command.cmd[clamped.worlds[0], 0])
-    assert sim_vx < 5.0 and st.handles["vx"].value == pytest.approx(sim_vx)
 
 
 @pytest.mark.parametrize(
@@ -127,7 +143,7 @@ def test_a_number_from_a_page_is_clamped_and_a_non_number_falls_back(value, expe
 
 
 def test_chromium_flags_name_the_renderer_and_refuse_an_unknown_one():
-    from leglab.app.bench_browser import NO_MSAA, chromium_flags
+    from leglab.app.bench.browser import NO_MSAA, chromium_flags
 
     assert "--use-angle=gles-egl" in chromium_flags() and NO_MSAA not in chromium_flags()
     assert "--use-angle=swiftshader" in chromium_flags("swiftshader", msaa=False)

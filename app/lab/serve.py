@@ -6,8 +6,8 @@ import signal
 import time
 from pathlib import Path
 
-from ..core.config import EnvCfg
-from .lab import Lab
+from ...core.config import EnvCfg
+from .live import Lab
 from .viewer import Viewer, check_port
 
 

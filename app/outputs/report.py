@@ -19,22 +19,25 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import EnvCfg, gait_label
-from ..core.gaits import get_gait
-from ..core.terrain import TERRAINS
-from ..policies.checkpoints import list_checkpoints
-from ..policies.evaluate import EvalCommand, evaluate
-from ..policies.methods import IML_METHODS, METHODS, CurriculumCfg, curriculum_for, get_method
-from ..policies.ppo_cfg import PPOCfg
+from ...core.config import EnvCfg, gait_label
+from ...core.gaits import GAIT_NAMES, get_gait
+from ...core.terrain import TERRAINS
+from ...policies.checkpoints import list_checkpoints
+from ...policies.evaluate import EvalCommand, evaluate
+from ...policies.methods import IML_METHODS, METHODS, CurriculumCfg, curriculum_for, get_method
+from ...policies.ppo_cfg import PPOCfg
 
-GAITS = ("step", "trot", "pace", "bound", "pronk")
+ROLLOUT = PPOCfg().num_steps_per_env
+"""env steps per world per PPO iteration"""
+
+GAITS = tuple(g for g in GAIT_NAMES if g != "stand")
 """the quadruped gait set of seed 000 (stand is not a gait to learn)"""
 PERIODS = (0.5, 0.88, 1.26, 1.4)
 AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 """seed 000's motion-adaption factors"""
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
 TARGET_VX_ERROR = 0.1
-SEED001_STEPS = 65e6
+BC_CURRICULUM_STEPS = 65e6
 
 
 @dataclass
@@ -42,7 +45,7 @@ class ReportPlan:
     seeds: int
     """seeds per method on trot (the other gaits use seed 0 only)"""
     iterations: int
-    """PPO iterations per run; env steps = iterations × 24 × num_envs"""
+    """PPO iterations per run; env steps = iterations × ROLLOUT × num_envs"""
     num_envs: int
     save_interval: int
     """iterations between checkpoints: the resolution of the vx-error learning curves"""
@@ -65,7 +68,7 @@ class ReportPlan:
 
     @property
     def steps_per_run(self) -> int:
-        return self.iterations * 24 * self.num_envs
+        return self.iterations * ROLLOUT * self.num_envs
 
     def iterations_of(self, method: str) -> int:
         return self.iterations * (self.iml_factor if method in IML_METHODS else 1)
@@ -159,7 +162,7 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
 
 def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     """Train one run to the plan's iteration budget, resuming a partial one; a finished run is left alone."""
-    from ..policies.train import Trainer
+    from ...policies.train import Trainer
 
     if (run_dir / "done.json").exists():
         print(f"  {spec.name}: finished earlier, kept", flush=True)
@@ -167,11 +170,9 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
     cfg.commands.gaits = spec.gaits
     ppo = PPOCfg(save_interval=plan.save_interval)
-    curriculum = curriculum_for(spec.method, spec.iterations * 24 * plan.num_envs / SEED001_STEPS)
+    curriculum = curriculum_for(spec.method, spec.iterations * ROLLOUT * plan.num_envs / BC_CURRICULUM_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
-    trainer = Trainer(
-        cfg, ppo, run_dir, resume=resume, quiet=True, record=False, method=spec.method, curriculum=curriculum
-    )
+    trainer = Trainer(cfg, ppo, run_dir, resume=resume, quiet=True, method=spec.method, curriculum=curriculum)
     left = spec.iterations - trainer.runner.current_learning_iteration
     if resume:
         print(f"  {spec.name}: resuming at iteration {trainer.runner.current_learning_iteration}", flush=True)
@@ -179,7 +180,6 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     if left > 0:
         trainer.listeners.append(lambda s: _progress(spec, s))
         trainer.run(iterations=left)
-    trainer.close()
     wall = time.perf_counter() - t0
     (run_dir / "done.json").write_text(json.dumps({"iterations": spec.iterations, "wall_s": wall}))
     print(f"\r  {spec.name}: trained in {wall:.0f} s{' ' * 30}", flush=True)
@@ -216,7 +216,7 @@ class EvalCache:
 def learning_curve(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> list[dict]:
     """vx error under the gait's target command at every checkpoint, against env steps."""
     cache = EvalCache(run_dir)
-    steps_per_it = 24 * plan.num_envs
+    steps_per_it = ROLLOUT * plan.num_envs
     points = []
     for ckpt in list_checkpoints(run_dir):
         it = int(ckpt.stem.split("_")[1])
@@ -260,7 +260,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     cores = os.cpu_count() or 1
     specs = plan_runs(plan)
     todo = [s for s in specs if not (runs_root / s.name / "done.json").exists()]
-    steps = sum(s.iterations for s in todo) * 24 * plan.num_envs
+    steps = sum(s.iterations for s in todo) * ROLLOUT * plan.num_envs
     # measured on 2 cores: ~12k env steps/s while training, so ~6k per core
     minutes = steps / (6000 * cores) / 60 * 1.4
     print(f"report gaits: {len(specs)} runs × {plan.iterations} iterations × {plan.num_envs} worlds → {out}")
@@ -316,7 +316,9 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
             table[f"amplitude×{f}"] = ev(f"amplitude/{f}", _with(cmd, amplitude_scale=f))
         adaption[s.gait] = table
 
-    cur = CurriculumCfg(scale=plan.iterations_of("bc_curriculum") * 24 * plan.num_envs / SEED001_STEPS)
+    cur = CurriculumCfg(
+        scale=plan.iterations_of("bc_curriculum") * ROLLOUT * plan.num_envs / BC_CURRICULUM_STEPS
+    )
     summary = {
         "command": command_line,
         "quick": quick,
@@ -370,7 +372,7 @@ def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
         v = per_seed.get(m, {}).get("trot")
         if not v:
             return None, False
-        budget = plan.iterations_of(m) * 24 * plan.num_envs
+        budget = plan.iterations_of(m) * ROLLOUT * plan.num_envs
         return float(np.mean([budget if x is None else x for x in v])), None in v
 
     inl, inl_censored = mean_steps("inl")

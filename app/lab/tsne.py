@@ -5,17 +5,10 @@ from __future__ import annotations
 import threading
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass
-class Embedding:
-    points: np.ndarray
-    """(M, 2) embedded latents"""
-    labels: list[str]
-    """one label per point, in input order"""
+from ...core.frames import Embedding
 
 
 def embed(latents: np.ndarray, labels: list[str], seed: int = 0) -> Embedding:

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.config import EnvCfg
+from ...core.config import EnvCfg
 
 CHROMIUM = "/usr/bin/chromium"
 BASE_FLAGS = [
@@ -153,12 +153,7 @@ def timed_vx_change(box, lab, world: int, value: float, timeout: float = 10.0) -
     deadline = time.perf_counter() + 1.0  # the sim writes the command a moment before it logs the change
     while time.perf_counter() < deadline:
         for ch in reversed(lab.applied):
-            if (
-                ch.kind == "command"
-                and ch.label == "vx"
-                and abs(ch.value - value) < 1e-6
-                and ch.queued_at + epoch >= typed - 0.005
-            ):
+            if ch.label == "vx" and abs(ch.value - value) < 1e-6 and ch.queued_at + epoch >= typed - 0.005:
                 return ch.applied_at + epoch - typed, ch.applied_at - ch.queued_at, seen - typed
         time.sleep(0.001)
     raise RuntimeError(f"vx={value} reached the sim, but the lab logged no such change")
@@ -219,8 +214,8 @@ def browser_bench(
         raise RuntimeError("bench --browser needs playwright (pip install playwright)") from e
     if not os.path.exists(CHROMIUM):
         raise RuntimeError(f"bench --browser needs Debian's chromium at {CHROMIUM} (apt install chromium)")
-    from .lab import Lab
-    from .viewer import Viewer, free_port
+    from ..lab.live import Lab
+    from ..lab.viewer import Viewer, free_port
 
     with tempfile.TemporaryDirectory() as d, sync_playwright() as p:
         if run_dir is not None:
@@ -254,7 +249,7 @@ def browser_bench(
             busy = {k: (m1[k] - m0[k]) / (m1["Timestamp"] - m0["Timestamp"]) for k in MAIN_THREAD}
             frames = max(page_fps * seconds, 1.0)
             viewer_fps = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
-            box, world = number_input(page, "vx"), int(lab.stream.worlds[0])
+            box, world = number_input(page, "vx"), int(lab.worlds[0])
             steer_first(box, lab, world)
             rng = np.random.default_rng(0)
             timed = []

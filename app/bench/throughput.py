@@ -10,11 +10,11 @@ import mujoco.batch
 import numpy as np
 import torch
 
-from ..core.config import EnvCfg
-from ..core.env import VelocityEnv
-from ..policies.ppo_cfg import PPOCfg
-from ..policies.train import Trainer
-from ..robots import get_robot
+from ...core.config import EnvCfg
+from ...core.env import VelocityEnv
+from ...policies.ppo_cfg import PPOCfg
+from ...policies.train import Trainer
+from ...robots import get_robot
 
 
 def _timed(fn, seconds: float) -> tuple[int, float]:
@@ -68,13 +68,23 @@ def train_sps(cfg: EnvCfg, iterations: int, record: bool = False) -> float:
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
     """
+    from ...core.recording import fresh_session_path
+    from ..lab.live import follow_training, record_session
+
     with tempfile.TemporaryDirectory() as d:
-        trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True, record=record)
+        trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True)
+        recorder = None
+        if record:
+            stream, recorder = record_session(
+                trainer.env, fresh_session_path(Path(d)), 16, trainer.config_text
+            )
+            follow_training(trainer, stream, recorder)
         trainer.run(iterations=1)
         t0 = time.perf_counter()
         trainer.run(iterations=iterations)
         dt = time.perf_counter() - t0
-        trainer.close()
+        if recorder is not None:
+            recorder.close()
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
 
 
@@ -87,7 +97,7 @@ def run_bench(
     record: bool = False,
 ) -> dict:
     if num_envs <= 0:
-        raise ValueError(f"--num-envs must be positive, got {num_envs}")
+        raise ValueError(f"the number of worlds must be positive, got {num_envs}")
     cfg = EnvCfg(robot=robot, num_envs=num_envs)
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound)
@@ -147,8 +157,8 @@ class HeadlessClient:
 
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[float, dict]:
     """train_sps with the browser lab streaming `shown` worlds at 30 Hz to one connected headless client."""
-    from .lab import Lab
-    from .viewer import Viewer, free_port
+    from ..lab.live import Lab
+    from ..lab.viewer import Viewer, free_port
 
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)

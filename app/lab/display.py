@@ -16,7 +16,7 @@ import numpy as np
 import trimesh
 import viser
 
-from ..robots import RobotCfg
+from ...robots import RobotCfg
 
 PRISM_SIDES = 6
 """sides of the prism drawn for a cylinder or capsule"""
@@ -46,7 +46,7 @@ def display_model(robot: RobotCfg) -> mujoco.MjModel:
     `add_ground` instead. Geoms of one shape and size share one mesh, so mjviser batches the four legs
     into one draw call per part, as it does for primitives.
     """
-    spec = mujoco.MjSpec.from_file(str(robot.mjcf))
+    spec = robot.spec()
     # compiled once as written, for each geom's resolved size and frame (a capsule's fromto, class defaults)
     full = spec.compile()
     planes, meshes = [], set()

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 if TYPE_CHECKING:
-    from ..policies.evaluate import EvalCommand
+    from ...policies.evaluate import EvalCommand
 
 
 def _camera() -> mujoco.MjvCamera:
@@ -62,7 +59,7 @@ def render_policy(
     height: int,
     command: EvalCommand | None = None,
 ) -> Path:
-    from ..policies.evaluate import EvalCommand, fixed_command_env
+    from ...policies.evaluate import EvalCommand, fixed_command_env
 
     command = command or EvalCommand()
     env, policy, obs = fixed_command_env(run_dir, command, num_envs=1, seconds=seconds)
@@ -80,13 +77,13 @@ def render_policy(
 def render_recording(
     rrd: Path, out: Path, width: int, height: int, world: int = 0, seconds: float | None = None
 ) -> Path:
-    from ..robots import get_robot
-    from .replay import read_recording
+    from ...core.recording import read_recording
 
-    robot, frames = read_recording(rrd)
+    rec = read_recording(rrd)
+    frames = rec.frames
     if seconds is not None:
         frames = [f for f in frames if f.t - frames[0].t <= seconds]
-    model = get_robot(robot).load_model()
+    model = rec.robot.load_model()
     k = min(world, frames[0].qpos.shape[0] - 1)
     qpos = np.array([f.qpos[k] for f in frames])
     dt = np.median(np.diff([f.t for f in frames])) if len(frames) > 1 else 0.02

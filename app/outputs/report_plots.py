@@ -134,7 +134,7 @@ def _fmt(v, digits: int = 3) -> str:
 
 def _gait_overrides() -> str:
     """The per-gait settings a run trains with today (the defaults of `EnvCfg`)."""
-    from ..core.config import EnvCfg
+    from ...core.config import EnvCfg
 
     cfg = EnvCfg()
     weights = "; ".join(

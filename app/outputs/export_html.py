@@ -13,15 +13,14 @@ from pathlib import Path
 import viser
 from mjviser import ViserMujocoScene
 
-from ..core.frames import Kinematics, display_offsets
-from ..robots import get_robot
-from .display import display_model, setup_scene
-from .replay import read_recording
+from ...core.frames import Kinematics, display_offsets
+from ...core.recording import read_recording
+from ..lab.display import display_model, setup_scene
 
 
 def serialize_recording(rrd: Path, fps: float = 25.0, max_seconds: float | None = 60.0) -> bytes:
-    robot_id, frames = read_recording(rrd)
-    robot = get_robot(robot_id)
+    rec = read_recording(rrd)
+    robot, frames = rec.robot, rec.frames
     model = display_model(robot)  # the live page's low-poly robot and ground: light for software WebGL
     kin = Kinematics(model, robot.foot_sites, display_offsets(frames[0].qpos.shape[0]))
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)

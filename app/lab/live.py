@@ -1,7 +1,9 @@
-"""The live lab's sim side: one thread that trains or plays, and applies queued GUI changes between steps.
+"""The live lab, a frame source: one sim thread that trains or plays and applies queued page changes.
 
-GUI callbacks never touch the env: they put a change on `queue`, and the sim thread applies it after the
-next env step (so a change lands within one step, 20 ms of sim, or one frame while paused).
+Page callbacks never touch the env: `apply` puts a change on `queue`, and the sim thread applies it after
+the next env step (so a change lands within one step, 20 ms of sim, or one frame while paused), and at
+each mini-batch of a PPO update. The lab is the one place a session is wired: env → frame stream →
+play-out buffer (the page) and recorder (the file); policy latents → t-SNE → page and recorder.
 """
 
 from __future__ import annotations
@@ -9,40 +11,60 @@ from __future__ import annotations
 import queue
 import threading
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from ..core.config import EnvCfg
-from ..core.env import VelocityEnv
-from ..core.gaits import GAIT_NAMES
-from ..core.recorder import attach
-from ..policies.checkpoints import CheckpointError, list_checkpoints
-from ..policies.policy import LatentTap, Policy, load_policy, run_env_cfg
-from ..policies.ppo_cfg import PPOCfg
-from ..policies.train import IterationStats, Trainer
+from ...core.commands import Control, frame_values
+from ...core.config import EnvCfg
+from ...core.env import VelocityEnv
+from ...core.frames import Embedding, Frame, FrameStream, shown_worlds
+from ...core.playout import PlayoutBuffer
+from ...core.recording import Recorder, fresh_session_path
+from ...policies.checkpoints import CheckpointError, list_checkpoints
+from ...policies.policy import LatentTap, Policy, load_policy, run_env_cfg
+from ...policies.ppo_cfg import PPOCfg
+from ...policies.train import IterationStats, Trainer
+from .source import Change, Status, clamped
 from .tsne import TsneWorker, vx_label
 
 
-@dataclass
-class Change:
-    kind: str
-    """'command', 'reset', 'checkpoint', 'save'"""
-    worlds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    label: str = ""
-    value: float | str = 0.0
-    reply: Callable[[object], None] | None = None
-    """called from the sim thread with the applied value, or with the exception"""
-    queued_at: float = field(default_factory=time.perf_counter)
-    applied_at: float | None = None
-    """perf_counter when the sim thread applied (or refused) it; None until then"""
+def record_session(
+    env: VelocityEnv, path: Path | None, num_shown: int, config_text: str
+) -> tuple[FrameStream, Recorder | None]:
+    """A frame stream of the first `num_shown` worlds on `env`, and a recorder of it at `path` (if given)."""
+    stream = FrameStream(shown_worlds(num_shown, env.num_envs))
+    env.step_listeners.append(stream)
+    recorder = None
+    if path is not None:
+        recorder = Recorder(path, env.sim.model, env.robot, stream.worlds, env.gait_names, config_text)
+        stream.add_sink(recorder)
+    return stream, recorder
+
+
+def follow_training(trainer: Trainer, stream: FrameStream, recorder: Recorder | None) -> None:
+    """After each iteration, the stream's frames carry the new status and the recorder logs its metrics."""
+
+    def on_iteration(s: IterationStats) -> None:
+        stream.iteration = s.iteration
+        stream.status = s.as_status()
+        if recorder is not None:
+            recorder.log_iteration(
+                s.iteration,
+                {
+                    "mean_reward": s.mean_reward,
+                    "mean_episode_length": s.mean_episode_length,
+                    "steps_per_s": s.steps_per_s,
+                },
+            )
+
+    trainer.listeners.append(on_iteration)
+    stream.latent_source = lambda: trainer.latents.latest
 
 
 class Lab:
-    """Owns the env, the trainer or the policy, the frame stream and the control queue."""
+    """Owns the env, the trainer or the policy, the frame stream and the change queue."""
 
     def __init__(
         self,
@@ -69,14 +91,11 @@ class Lab:
         self.train_budget = (train_minutes, train_iterations)
         self.applied: list[Change] = []
         """the last 1000 changes the sim thread took from the queue (applied or refused), oldest first"""
-        self.notices: queue.Queue[tuple[str, str]] = queue.Queue()
-        """(title, body) for the viewer to show in every page"""
+        self._notices: queue.Queue[tuple[str, str]] = queue.Queue()
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait_label}_{cfg.action.kind}"
-            self.trainer = Trainer(
-                cfg, ppo or PPOCfg(), self.run_dir, quiet=True, record=record, num_shown=num_shown
-            )
+            self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True)
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
             self.latents = self.trainer.latents
@@ -86,6 +105,8 @@ class Lab:
             for net in (alg.actor, alg.critic):
                 net.register_forward_pre_hook(lambda module, args: self._drain())
             alg.optimizer.register_step_post_hook(lambda opt, args, kwargs: self._drain())
+            rrd = fresh_session_path(self.run_dir) if record else None
+            config_text = f"```json\n{self.trainer.config_text}\n```"
         else:
             self.run_dir = Path(run_dir)
             cfg = run_env_cfg(self.run_dir)
@@ -94,17 +115,114 @@ class Lab:
             self.policy = load_policy(self.run_dir, self.env.get_observations(), self.env.num_actions)
             self.latents = LatentTap(self.env.num_envs)
             self.latents.attach(self.policy.actor)
-        if self.trainer is not None:
-            self.stream, self.recorder = self.trainer.stream, self.trainer.recorder
-        else:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             rrd = self.runs_root / f"play_{self.run_dir.name}_{stamp}" / "session.rrd" if record else None
-            self.stream, self.recorder = attach(self.env, num_shown, rrd, f"playing `{self.run_dir}`")
+            config_text = f"playing `{self.run_dir}`"
+        self.stream, self.recorder = record_session(self.env, rrd, num_shown, config_text)
+        if self.trainer is not None:
+            follow_training(self.trainer, self.stream, self.recorder)
         self.stream.latent_source = lambda: self.latents.latest
         self.env.step_listeners.append(self._between_steps)
-        self.tsne = TsneWorker(lambda emb: None)
-        self._last_tsne_sample = 0.0
+        # every step goes to the play-out buffer, which evens out the PPO update's gap for the page
+        self.buffer = PlayoutBuffer()
+        self.stream.add_sink(lambda f: self.buffer.push(f, time.perf_counter()))
+        self.tsne = TsneWorker(self._on_embedding)
+        self.tsne.on_error = lambda e: self._notices.put(("t-SNE", str(e)))
+        self.tsne_every = 0.0
+        self._last_tsne_sample = self._last_tsne_auto = 0.0
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-sim")
+
+    # -- the frame-source protocol -------------------------------------------------------------------
+    @property
+    def robot(self):
+        return self.env.robot
+
+    @property
+    def worlds(self) -> np.ndarray:
+        return self.stream.worlds
+
+    @property
+    def reward_names(self) -> list[str]:
+        return [t.name for t in self.env.reward_terms]
+
+    def sample(self, dt_wall: float) -> Frame | None:
+        now = time.perf_counter()
+        if self.tsne_every > 0 and now - self._last_tsne_auto > self.tsne_every:
+            self._last_tsne_auto = now
+            self.tsne.request()
+        return self.buffer.sample(dt_wall)
+
+    def controls(self) -> list[Control]:
+        play = [
+            Control("Pause", "checkbox", default=self.paused.is_set(), folder="Playback"),
+            Control("Step", "button", folder="Playback"),
+            Control("Reset", "button", folder="Playback"),
+            Control("speed", "slider", 0.1, 4.0, 0.1, self.speed, folder="Playback"),
+        ]
+        training = [
+            Control("save checkpoint", "button", folder="Training", disabled=self.trainer is None),
+            Control(
+                "checkpoint",
+                "dropdown",
+                default="(none)",
+                options=("(none)", *self.checkpoints()),
+                folder="Training",
+            ),
+        ]
+        tsne = [
+            Control("refresh t-SNE", "button", folder="t-SNE"),
+            Control("t-SNE every [s]", "slider", 0, 60, 5, 0, folder="t-SNE"),
+        ]
+        return play + self.env.command.controls() + training + tsne
+
+    def control_values(self, frame: Frame, k: int) -> dict[str, float | str]:
+        return frame_values(frame, k)
+
+    def apply(self, change: Change) -> None:
+        """Playback switches act at once (the sim thread polls them); the rest waits for the sim thread."""
+        label = change.label
+        if label == "Pause":
+            self.paused.set() if change.value else self.paused.clear()
+        elif label == "Step":
+            self.step_once.set()
+        elif label == "speed":
+            self.speed = clamped(change.value, 0.1, 4.0, self.speed)
+        elif label == "refresh t-SNE":
+            if not self.tsne.request() and change.reply:
+                change.reply(RuntimeError("an embedding is already running"))
+        elif label == "t-SNE every [s]":
+            self.tsne_every = clamped(change.value, 0.0, 60.0, 0.0)
+        elif label == "checkpoint" and change.value == "(none)":
+            return
+        else:
+            self.queue.put(change)
+
+    def status(self, frame: Frame | None) -> Status:
+        s = self.train_stats
+        if self.mode == "play" or s is None:
+            src = self.policy.checkpoint if self.policy else "training starts…"
+            return Status({"mode": self.mode, "policy": f"`{src}`"}, 100.0, self.checkpoints())
+        fields = {
+            "mode": "training",
+            "iteration": str(s.iteration),
+            "env steps/s": f"{s.steps_per_s:,.0f}",
+            "mean reward": f"{s.mean_reward:.2f}",
+            "mean episode length": f"{s.mean_episode_length:.0f}",
+        }
+        return Status(fields, round(100.0 * s.fraction_done, 1), self.checkpoints())
+
+    def embedding(self) -> Embedding | None:
+        return self.tsne.last
+
+    def notices(self) -> list[tuple[str, str]]:
+        out = []
+        while not self._notices.empty():
+            out.append(self._notices.get())
+        return out
+
+    def _on_embedding(self, emb: Embedding) -> None:
+        if self.recorder is not None:  # t-SNE snapshots go into the recording, viewer or not
+            self.recorder.log_tsne(self.stream.step * self.env.dt, emb)
 
     # -- the sim thread ----------------------------------------------------------------------------
     def start(self) -> None:
@@ -118,7 +236,7 @@ class Lab:
             try:
                 self.trainer.run(minutes=minutes, iterations=iters)
             except Exception as e:  # training must not take the server down
-                self.notices.put(("training stopped", f"{type(e).__name__}: {e}"))
+                self._notices.put(("training stopped", f"{type(e).__name__}: {e}"))
             if self.policy is None:  # training ended on its own: play what it learned
                 self._load_policy(self.trainer.run_dir)
             self.mode = "play"
@@ -168,7 +286,7 @@ class Lab:
             self._last_tsne_sample = now
             ids = np.random.default_rng().choice(env.num_envs, size=min(32, env.num_envs), replace=False)
             if env.cfg.commands.gaits:  # a gait-conditioned policy: do its latents separate the gaits?
-                labels = [GAIT_NAMES[i] for i in env.command.gait_idx[ids]]
+                labels = [env.gait_names[i] for i in env.command.gait_idx[ids]]
             else:
                 labels = [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
             self.tsne.add(latents[ids], labels)
@@ -191,20 +309,19 @@ class Lab:
 
     def _apply(self, ch: Change):
         env = self.env
-        if ch.kind == "command":
-            return env.command.apply(ch.worlds, ch.label, ch.value)
-        if ch.kind == "reset":
-            env.reset_now(ch.worlds)
+        worlds = np.arange(env.num_envs) if ch.worlds is None else np.asarray(ch.worlds, np.int64)
+        if ch.label == "Reset":
+            env.reset_now(worlds)
             if self.policy is not None:
                 self.policy.obs_changed = True
-            return len(ch.worlds)
-        if ch.kind == "save":
+            return len(worlds)
+        if ch.label == "save checkpoint":
             if self.trainer is None:
                 raise ValueError("not training: nothing to save")
             return str(self.trainer.save())
-        if ch.kind == "checkpoint":
+        if ch.label == "checkpoint":
             return self._load_policy(self.checkpoint_path(str(ch.value)))
-        raise ValueError(f"unknown change {ch.kind!r}")
+        return env.command.apply(worlds, ch.label, ch.value)
 
     def _load_policy(self, path: Path) -> str:
         """Load a policy (a run folder or a checkpoint file) to play; on failure the running one stays."""
@@ -235,7 +352,6 @@ class Lab:
 
     def _on_iteration(self, stats: IterationStats) -> None:
         self.train_stats = stats
-        self.stream.iteration = stats.iteration
 
     def close(self) -> None:
         """Finish the recording (after shutdown)."""

@@ -1,0 +1,1 @@
+"""Benches: throughput against the physics limit, and the page in headless chromium."""

@@ -1,0 +1,181 @@
+"""The lab's GUI panels: live uPlot charts, the training panel and the t-SNE scatter."""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+
+import numpy as np
+import plotly.graph_objects as go
+import viser
+import viser.uplot as uplot
+
+from ...core.commands import COMMANDS, VELOCITY_COLUMNS
+from ...core.frames import Embedding, Frame
+from ...robots import RobotCfg
+from .source import Status
+
+COLORS = (
+    "#e6194b",
+    "#3cb44b",
+    "#4363d8",
+    "#f58231",
+    "#911eb4",
+    "#42d4f4",
+    "#f032e6",
+    "#bfef45",
+    "#fabed4",
+    "#469990",
+    "#dcbeff",
+    "#9a6324",
+)
+NUM_LATENT = 6
+MAX_POINTS = 100
+
+
+def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
+    out = [uplot.Series(label="t [s]")]
+    for i, n in enumerate(names):
+        s = uplot.Series(label=n, stroke=COLORS[i % len(COLORS)], width=1.5)
+        if i in dashed:
+            s["dash"] = [6, 4]
+        out.append(s)
+    return tuple(out)
+
+
+class Plots:
+    """One page's charts; `update(history, world)` redraws them for that page's selected world."""
+
+    def __init__(self, gui: viser.GuiApi, reward_names: list[str], robot: RobotCfg):
+        self.reward_names = list(reward_names)
+        self.legs = robot.legs
+        self.leg_joints = [
+            [j for j, leg in enumerate(robot.leg_of_joint) if leg == i] for i in range(robot.num_feet)
+        ]
+        short = robot.joint_short_names()
+        z = (np.zeros(2),)
+        self.charts: dict[str, viser.GuiUplotHandle] = {}
+        with gui.add_folder("Plots", expand_by_default=False):
+            self.charts["rewards"] = gui.add_uplot(
+                z * (1 + len(self.reward_names)),
+                _series(self.reward_names),
+                title="reward terms [1/s]",
+                aspect=1.6,
+            )
+            names = [n for f in COMMANDS[:VELOCITY_COLUMNS] for n in (f"{f.name} cmd", f.name)]
+            self.charts["tracking"] = gui.add_uplot(
+                z * (1 + len(names)),
+                _series(names, set(range(0, len(names), 2))),
+                title="commanded vs actual",
+                aspect=1.6,
+            )
+            # torques grouped by the robot's own legs
+            for leg, joints in zip(self.legs, self.leg_joints, strict=True):
+                self.charts[leg] = gui.add_uplot(
+                    z * (1 + len(joints)),
+                    _series([f"{leg} {short[j]}" for j in joints]),
+                    title=f"{leg} torques [N·m]",
+                    aspect=2.2,
+                )
+            self.charts["latents"] = gui.add_uplot(
+                z * (1 + NUM_LATENT),
+                _series([f"unit {i}" for i in range(NUM_LATENT)]),
+                title="latent neurons (last hidden layer)",
+                aspect=1.6,
+            )
+        self.units: np.ndarray | None = None
+
+    def update(self, history: deque[Frame], k: int) -> None:
+        frames = list(history)
+        # at most MAX_POINTS per series: a software-rendered page redraws every chart on each update
+        frames = frames[:: max(1, int(np.ceil(len(frames) / MAX_POINTS)))]
+        if len(frames) < 2:
+            return
+        t = np.array([f.t for f in frames])
+        rew = [np.array([f.rewards.get(n, 0.0) for f in frames]) for n in self.reward_names]
+        self.charts["rewards"].data = (t, *rew)
+        cmd = np.stack([f.command[k, :VELOCITY_COLUMNS] for f in frames])
+        vel = np.stack([f.velocity[k] for f in frames])
+        self.charts["tracking"].data = (
+            t,
+            *(x for j in range(VELOCITY_COLUMNS) for x in (cmd[:, j], vel[:, j])),
+        )
+        tau = np.stack([f.torques[k] for f in frames])
+        for leg, joints in zip(self.legs, self.leg_joints, strict=True):
+            self.charts[leg].data = (t, *(tau[:, j] for j in joints))
+        lat = [f.latents[k] for f in frames if f.latents is not None]
+        if len(lat) == len(frames):
+            lat = np.stack(lat)
+            if self.units is None or self.units.max() >= lat.shape[1]:
+                self.units = pick_units(lat, NUM_LATENT)
+            self.charts["latents"].data = (t, *(lat[:, u] for u in self.units))
+
+
+def pick_units(latents: np.ndarray, n: int) -> np.ndarray:
+    """The n most active units (by variance over time), so the plot shows neurons that do something."""
+    var = latents.var(axis=0)
+    return np.sort(np.argsort(var)[::-1][:n])
+
+
+class StatusPanel:
+    """The source's status as markdown lines and a progress bar; the checkpoint list kept current."""
+
+    def __init__(self, gui: viser.GuiApi):
+        self.text = gui.add_markdown("")
+        # not animated: the moving stripes restyle the page every frame (main thread 16% → 12% busy)
+        self.progress = gui.add_progress_bar(0.0, animated=False)
+        self._last_choices = 0.0
+
+    def update(self, status: Status, checkpoint: viser.GuiDropdownHandle | None) -> None:
+        # written only when changed: each write re-renders the panel, which a software-WebGL page
+        # repaints (measured: 7.3-8.1 fps with these writes at 5 Hz, 9.6 without)
+        text = "  \n".join(f"**{k}** {v}" for k, v in status.fields.items())
+        if self.text.content != text:
+            self.text.content = text
+        if self.progress.value != status.progress:
+            self.progress.value = status.progress
+        now = time.perf_counter()
+        if checkpoint is not None and status.checkpoints is not None and now - self._last_choices > 5.0:
+            self._last_choices = now  # new checkpoints appear as training saves them
+            opts = ("(none)", *status.checkpoints)
+            if tuple(checkpoint.options) != opts:
+                checkpoint.options = opts
+
+
+class TsnePanel:
+    """A plotly scatter of t-SNE'd latents, on every page: the source's latest snapshot."""
+
+    def __init__(self):
+        self.handles: list[viser.GuiPlotlyHandle] = []
+        self.shown: Embedding | None = None
+
+    def build(self, gui: viser.GuiApi) -> None:
+        self.handles.append(gui.add_plotly(self.figure(self.shown), aspect=1.0))
+
+    def show(self, emb: Embedding | None) -> None:
+        if emb is self.shown:
+            return
+        self.shown = emb
+        fig = self.figure(emb)
+        for h in list(self.handles):
+            try:
+                h.figure = fig
+            except Exception:
+                self.handles.remove(h)
+
+    @staticmethod
+    def figure(emb: Embedding | None) -> go.Figure:
+        fig = go.Figure()
+        if emb is not None:
+            labels = np.array(emb.labels)
+            for lab in sorted(set(emb.labels)):
+                m = labels == lab
+                fig.add_trace(
+                    go.Scatter(  # SVG: at most 600 points, and the page keeps one WebGL context
+                        x=emb.points[m, 0], y=emb.points[m, 1], mode="markers", name=lab, marker={"size": 5}
+                    )
+                )
+        fig.update_layout(
+            margin={"l": 10, "r": 10, "t": 30, "b": 10}, title="latents (t-SNE)", legend={"orientation": "h"}
+        )
+        return fig

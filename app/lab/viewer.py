@@ -1,0 +1,348 @@
+"""The browser lab: a viser server showing a frame source, with per-page controls and plots.
+
+One code path for every source (live training, live play, replay): the source says which controls to
+build, what the refreshed ones show at each frame, what the status panel says and which t-SNE snapshot
+to draw, and it takes every change a page makes. The scene (robots, ground, trails) is shared by every
+page; each page has its own GUI, selected world, camera follow and plots.
+"""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+import warnings
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import viser
+from mjviser import ViserMujocoScene
+
+from ...core.commands import Control, commanded_path
+from ...core.env import yaw_of
+from ...core.frames import Frame, Kinematics, display_offsets
+from .display import display_model, setup_scene
+from .panels import Plots, StatusPanel, TsnePanel
+from .source import Change, FrameSource, clamped
+
+# a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
+warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
+
+MAX_TRAIL_STEP = 0.5
+"""longest trail segment drawn [m]; at the panel rate a walking robot moves well under this"""
+PANEL_HZ = 5.0
+"""rate of the trails, paths, plots and panels: each redraw costs a software-WebGL page (measured: 16
+robots at 30 Hz, 9 fps without plots and trails, 3 fps with plots at 10 Hz)"""
+TRAIL_S = 3.0
+"""seconds of base and foot trajectory drawn behind each shown world"""
+USER_QUIET_S = 1.0
+"""a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A port nobody listens on now (benches and tests start their own lab on it)."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def check_port(host: str, port: int) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise OSError(
+                f"cannot listen on {host}:{port} ({e.strerror}); is another lab running? pick another port"
+            ) from None
+
+
+@dataclass
+class ClientState:
+    client: viser.ClientHandle
+    world: int = 0
+    """the selected shown world (an index into the source's `worlds`)"""
+    follow: bool = True
+    all_worlds: bool = False
+    """the page's scope control: its changes go to every world"""
+    handles: dict = field(default_factory=dict)
+    plots: Plots | None = None
+    status: StatusPanel | None = None
+    path_handle: object = None
+    camera_placed: bool = False
+    last_user_change: float = 0.0
+    synced: dict = field(default_factory=dict)
+    """the source's values as the last refresh wrote them, per label"""
+    fresh: bool = True
+    """a page whose panels were never drawn: it gets the last frame's even while the source is idle"""
+
+    def refresh(self, label: str, value, force: bool = False) -> None:
+        """Write `value` to the control only when it moved since the last refresh (or `force`).
+
+        Writing an unchanged value raced a user's edit that viser had taken in but not yet passed to our
+        callback, and put the old value back (the first vx change of `bench --browser` was lost so).
+        The write's own callback carries no client, which is how the callbacks tell it from a user's.
+        """
+        if label in self.handles and (force or self.synced.get(label) != value):
+            self.synced[label] = value
+            self.handles[label].value = value
+
+
+class Viewer:
+    def __init__(self, source: FrameSource, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0):
+        check_port(host, port)
+        self.source = source
+        self.rate = rate
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.url = f"http://{host}:{self.server.get_port()}"
+        robot = source.robot
+        k = self.num_shown = len(source.worlds)
+        model = display_model(robot)
+        self.scene = ViserMujocoScene(self.server, model, k)
+        setup_scene(self.server)
+        self.scene.camera_tracking_enabled = False  # each page follows its own world instead
+        self.offsets = display_offsets(k)
+        self.kin = Kinematics(model, robot.foot_sites, self.offsets)
+        self.history: deque[Frame] = deque(maxlen=int(10 * rate))
+        self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
+        """(K, 3) base positions at the trail rate, drawn as lines"""
+        self.foot_trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * rate))
+        """(K, feet, 3) foot positions at the stream rate, drawn as dots: swing arcs and footholds show"""
+        self.poses: deque[Frame] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
+        """frames at the trail rate, for the commanded-vs-actual path"""
+        self.clients: dict[int, ClientState] = {}
+        self.clients_lock = threading.Lock()
+        self.frames_shown = 0
+        self.errors = 0
+        self.last_error = ""
+        self.trail_handle = self.server.scene.add_line_segments(
+            "/trails", np.zeros((1, 2, 3)), (90, 160, 255), thickness=1.5, thickness_units="screen"
+        )
+        # dots, not lines: a software-WebGL page drew 1120 trail segments at 9.6 fps, none at 15.4 (measured)
+        self.foot_handle = self.server.scene.add_point_cloud(
+            "/foot_trails", np.zeros((1, 3)), (60, 110, 200), point_size=0.012, point_shape="circle"
+        )
+        self.tsne = TsnePanel()
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(self._on_disconnect)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._loop, daemon=True, name="leglab-viewer")
+
+    # -- clients -----------------------------------------------------------------------------------
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        st = ClientState(client)
+        try:
+            self._build_gui(st)
+        except Exception:  # a page that leaves while its GUI is built
+            return
+        with self.clients_lock:
+            self.clients[client.client_id] = st
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        with self.clients_lock:
+            self.clients.pop(client.client_id, None)
+
+    def _build_gui(self, st: ClientState) -> None:
+        gui, h = st.client.gui, st.handles
+        controls = self.source.controls()
+        folders = list(dict.fromkeys(c.folder for c in controls))
+        first, rest = folders[0], [f for f in folders[1:] if f not in ("Training", "t-SNE")]
+        for name in (first, *rest, "Training"):
+            with gui.add_folder(name):
+                if name == "Training":
+                    st.status = StatusPanel(gui)
+                for ctl in controls:
+                    if ctl.folder == name:
+                        h[ctl.label] = self._add_control(st, ctl)
+                if name == first:
+                    self._add_view_controls(st)
+        st.plots = Plots(gui, self.source.reward_names, self.source.robot)
+        with gui.add_folder("t-SNE"):
+            for ctl in controls:
+                if ctl.folder == "t-SNE":
+                    h[ctl.label] = self._add_control(st, ctl)
+            self.tsne.build(gui)
+
+    def _add_control(self, st: ClientState, ctl: Control):
+        gui = st.client.gui
+        if ctl.kind == "slider":
+            handle = gui.add_slider(
+                ctl.label, ctl.low, ctl.high, ctl.step, float(ctl.default), disabled=ctl.disabled
+            )
+        elif ctl.kind == "dropdown":
+            handle = gui.add_dropdown(
+                ctl.label, ctl.options, initial_value=str(ctl.default), disabled=ctl.disabled
+            )
+        elif ctl.kind in ("checkbox", "scope"):
+            handle = gui.add_checkbox(ctl.label, bool(ctl.default), disabled=ctl.disabled)
+        elif ctl.kind == "button":
+            handle = gui.add_button(ctl.label, disabled=ctl.disabled)
+            handle.on_click(lambda event: self._send(st, ctl, True))
+            return handle
+        elif ctl.kind == "number":
+            return gui.add_number(ctl.label, 0.0, step=ctl.step, disabled=True)
+        elif ctl.kind == "text":
+            return gui.add_text(ctl.label, "", disabled=True)
+        else:
+            raise ValueError(f"unknown control kind {ctl.kind!r}")
+
+        def on_update(event) -> None:
+            # our own writes (a refresh, a new option list) carry no client: only a page's change is sent
+            if event.client is None and (ctl.refreshed or ctl.kind == "dropdown"):
+                return
+            if ctl.kind == "scope":
+                st.all_worlds = bool(handle.value)
+                return
+            if ctl.refreshed:
+                st.last_user_change = time.perf_counter()
+            self._send(st, ctl, handle.value)
+
+        handle.on_update(on_update)
+        return handle
+
+    def _send(self, st: ClientState, ctl: Control, value) -> None:
+        worlds = None if st.all_worlds else np.array([int(self.source.worlds[st.world])])
+
+        def reply(applied) -> None:
+            if isinstance(applied, Exception):
+                st.client.add_notification(
+                    f"{ctl.label} refused", str(applied), color="red", auto_close_seconds=5
+                )
+            elif ctl.folder == "Training":  # saving or switching a policy says what it did
+                st.client.add_notification(ctl.label, str(applied), color="green", auto_close_seconds=5)
+
+        self.source.apply(Change(ctl.label, value, worlds, reply))
+
+    def _add_view_controls(self, st: ClientState) -> None:
+        """This page's `world` selector and `camera follow` toggle."""
+        gui, h = st.client.gui, st.handles
+        h["world"] = gui.add_slider(
+            "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
+        )
+        h["camera follow"] = gui.add_checkbox("camera follow", True)
+
+        @h["world"].on_update
+        def _(_):
+            st.world = round(clamped(h["world"].value, 0, self.num_shown - 1, st.world))
+            st.synced.clear()  # the next panel tick shows the newly selected world's values
+            st.last_user_change = 0.0
+
+        @h["camera follow"].on_update
+        def _(_):
+            st.follow = bool(h["camera follow"].value)
+
+    # -- the stream loop ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self.thread.is_alive():
+            self.thread.join(timeout=5)
+        self.server.stop()
+
+    def _loop(self) -> None:
+        period = 1.0 / self.rate
+        slow_every = max(int(self.rate / PANEL_HZ), 1)
+        tick = 0
+        last = next_tick = time.perf_counter()
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            # ticks on a fixed schedule, so the average rate is `rate` whatever each tick costs
+            next_tick = max(next_tick + period, t0 - period)
+            frame = self.source.sample(t0 - last)
+            last = t0
+            if frame is not None:
+                try:
+                    # a paused source sends only the frames it stopped or was seeked to: show all of each
+                    self.show(frame, plots=self.source.paused.is_set() or tick % slow_every == 0)
+                except Exception as e:  # a page that vanished mid-update must never stop the stream
+                    self.errors += 1
+                    self.last_error = repr(e)
+                tick += 1
+            elif self.history and any(st.fresh for st in list(self.clients.values())):
+                self.show(self.history[-1], plots=True)  # a new page on a paused or idle source
+            for title, body in self.source.notices():
+                for st in list(self.clients.values()):
+                    st.client.add_notification(title, body, color="red")
+            self._stop.wait(max(next_tick - time.perf_counter(), 0.001))
+
+    def show(self, frame: Frame, plots: bool = True) -> None:
+        xpos, xmat, _, feet = self.kin(frame.qpos)
+        # a frame re-shown (a replay that paused on it) updates its panels, but is not a new point in time
+        again = bool(self.history) and frame is self.history[-1]
+        if not again:
+            self.history.append(frame)
+            self.foot_trails.append(feet)
+        # trails and paths at the panel rate: resending them every frame stalls the page
+        if plots and not again:
+            self.trails.append(xpos[:, 1])
+            self.poses.append(frame)
+        with self.server.atomic():
+            self.scene.update_from_arrays(xpos, xmat)
+            if plots and len(self.trails) >= 2:
+                tr = np.stack(self.trails, axis=0)  # (T, K, 3)
+                seg = np.stack([tr[:-1], tr[1:]], axis=-2).reshape(-1, 2, 3)
+                # a reset teleports a world home: drop that jump rather than draw it across the scene
+                seg = seg[np.linalg.norm(seg[:, 1] - seg[:, 0], axis=1) < MAX_TRAIL_STEP]
+                if len(seg):
+                    self.trail_handle.points = seg.astype(np.float32)
+                self.foot_handle.points = np.stack(self.foot_trails).reshape(-1, 3).astype(np.float32)
+            if plots:
+                status = self.source.status(frame)
+                self.tsne.show(self.source.embedding())
+            with self.clients_lock:
+                clients = list(self.clients.values())
+            for st in clients:
+                self._show_client(st, frame, xpos, status if plots else None)
+        self.server.flush()
+        self.frames_shown += 1
+
+    def _show_client(self, st: ClientState, frame: Frame, xpos: np.ndarray, status) -> None:
+        k = st.world
+        if st.follow:
+            base = xpos[k, 1]
+            cam = st.client.camera
+            offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+            if not st.camera_placed or not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
+                offset = np.array([-1.0, -1.4, 0.7])
+                st.camera_placed = True
+            cam.look_at = base
+            cam.position = base + offset
+        if status is None:
+            return
+        st.fresh = False
+        self._show_paths(st)
+        st.plots.update(self.history, k)
+        st.status.update(status, st.handles.get("checkpoint"))
+        # the sim's values show (a resample, a change applied, a replay's time), but never under a user's edit
+        if time.perf_counter() - st.last_user_change > USER_QUIET_S:
+            for label, value in self.source.control_values(frame, k).items():
+                st.refresh(label, value)
+
+    def _show_paths(self, st: ClientState) -> None:
+        """The commanded path of the selected world over the trail window, beside the actual one."""
+        k = st.world
+        frames = list(self.poses)
+        actual = np.array([f.qpos[k, :3] for f in frames]).reshape(-1, 3) + self.offsets[k]
+        jumps = np.flatnonzero(np.linalg.norm(np.diff(actual, axis=0), axis=1) >= MAX_TRAIL_STEP)
+        if jumps.size:  # the world was reset inside the window: draw only what came after
+            actual, frames = actual[jumps[-1] + 1 :], frames[jumps[-1] + 1 :]
+        if len(frames) < 2:
+            return
+        pts = commanded_path(frames, k, actual[0], float(yaw_of(frames[0].qpos[k, 3:7])))
+        seg = np.stack([pts[:-1], pts[1:]], axis=1).astype(np.float32)
+        seg_a = np.stack([actual[:-1], actual[1:]], axis=1).astype(np.float32)
+        if st.path_handle is None:
+            st.path_handle = (
+                st.client.scene.add_line_segments(
+                    "/commanded", seg, (255, 140, 0), thickness=3.0, thickness_units="screen"
+                ),
+                st.client.scene.add_line_segments(
+                    "/actual", seg_a, (40, 220, 120), thickness=3.0, thickness_units="screen"
+                ),
+            )
+        else:
+            st.path_handle[0].points = seg
+            st.path_handle[1].points = seg_a

@@ -1,0 +1,1 @@
+"""Offline outputs: headless render, the self-contained HTML export, reports."""

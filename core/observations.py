@@ -1,0 +1,86 @@
+"""Observation terms: a name, a function of the task state, and a scale; the layout is computed.
+
+The actor sees `ACTOR_TERMS`; the critic sees the same plus `PRIVILEGED_TERMS` (asymmetric actor-critic).
+Code asks a layout for a term's columns (`layout.slice("phase_cos")`) rather than writing them out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .state import TaskState
+
+
+@dataclass(frozen=True)
+class ObsTerm:
+    name: str
+    fn: Callable[[TaskState], np.ndarray]
+    """(N, d) or (N,) of the state, before the scale"""
+    scale: float | tuple[float, ...] = 1.0
+    """multiplies the term (one factor, or one per column)"""
+
+
+def _col(x: np.ndarray) -> np.ndarray:
+    return x[:, None] if x.ndim == 1 else x
+
+
+ACTOR_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm("base_ang_vel", lambda s: s.base_ang_vel, 0.25),
+    ObsTerm("projected_gravity", lambda s: s.projected_gravity),
+    ObsTerm("velocity_command", lambda s: s.cmd, (2.0, 2.0, 0.25)),
+    ObsTerm("period_scale", lambda s: s.period_scale),
+    ObsTerm("amplitude_scale", lambda s: s.amplitude_scale),
+    ObsTerm("gait", lambda s: s.gait_onehot),
+    ObsTerm("joint_pos", lambda s: s.q - s.q0),
+    ObsTerm("joint_vel", lambda s: s.dq, 0.05),
+    ObsTerm("last_feedback", lambda s: s.feedback),
+    ObsTerm("phase_sin", lambda s: np.sin(2 * np.pi * s.phase)),
+    ObsTerm("phase_cos", lambda s: np.cos(2 * np.pi * s.phase)),
+    ObsTerm("feedforward", lambda s: s.a_ff),
+)
+PRIVILEGED_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm("base_lin_vel", lambda s: s.base_lin_vel, 2.0),
+    ObsTerm("height", lambda s: s.height - s.base_height),
+    ObsTerm("foot_contacts", lambda s: s.contacts.astype(np.float32)),
+    ObsTerm("friction", lambda s: s.friction),
+)
+
+
+class ObsLayout:
+    """Which columns each term fills, measured once on a real state."""
+
+    def __init__(self, terms: tuple[ObsTerm, ...], state: TaskState):
+        self.terms = terms
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for t in terms:
+            d = _col(np.asarray(t.fn(state))).shape[1]
+            self.slices[t.name] = slice(start, start + d)
+            start += d
+        self.dim = start
+
+    def slice(self, name: str) -> slice:
+        if name not in self.slices:
+            raise ValueError(f"no observation term {name!r}; terms: {', '.join(self.slices)}")
+        return self.slices[name]
+
+    def compute(self, state: TaskState) -> np.ndarray:
+        parts = [
+            _col(np.asarray(t.fn(state), np.float32)) * np.asarray(t.scale, np.float32) for t in self.terms
+        ]
+        return np.concatenate(parts, axis=1, dtype=np.float32)
+
+    def describe(self) -> list[dict]:
+        """The layout as data: name, columns and scale of each term (for configs and exports)."""
+        return [
+            {
+                "name": t.name,
+                "start": self.slices[t.name].start,
+                "stop": self.slices[t.name].stop,
+                "scale": t.scale,
+            }
+            for t in self.terms
+        ]
