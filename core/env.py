@@ -61,8 +61,9 @@ class VelocityEnv(VecEnv):
 
         m = self.sim.model
         self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
-        self.q_low = m.jnt_range[1:, 0].astype(np.float32)
-        self.q_high = m.jnt_range[1:, 1].astype(np.float32)
+        limited = m.jnt_limited[1:].astype(bool)  # a joint without a range is not clipped
+        self.q_low = np.where(limited, m.jnt_range[1:, 0], -np.inf).astype(np.float32)
+        self.q_high = np.where(limited, m.jnt_range[1:, 1], np.inf).astype(np.float32)
         self.foot_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.foot_sensors])
         self.trunk_idx = self.sim.sensor(self.robot.trunk_sensor)
         self.undesired_idx = np.concatenate(

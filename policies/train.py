@@ -72,6 +72,8 @@ class IterationStats:
     total_steps: int
     fraction_done: float
     extras: dict = field(default_factory=dict)
+    stage: int = 0
+    """the curriculum stage (1, 2, …), or 0 without a curriculum"""
 
     def as_status(self) -> dict[str, float]:
         """The numbers a frame carries as its training status (and a recording keeps)."""
@@ -81,6 +83,7 @@ class IterationStats:
             "mean_reward": self.mean_reward,
             "mean_episode_length": self.mean_episode_length,
             "fraction_done": self.fraction_done,
+            "stage": float(self.stage),
         }
 
 
@@ -186,6 +189,7 @@ class Trainer:
         length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
         stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
         stats.extras["loss_dict"] = loss_dict
+        stats.stage = self.curriculum.stage + 1 if self.curriculum is not None else 0
         self.last_stats = stats
         for f in self.listeners:
             f(stats)

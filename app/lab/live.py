@@ -201,14 +201,19 @@ class Lab:
         s = self.train_stats
         if self.mode == "play" or s is None:
             src = self.policy.checkpoint if self.policy else "training starts…"
-            return Status({"mode": self.mode, "policy": f"`{src}`"}, 100.0, self.checkpoints())
+            return Status(
+                {"mode": self.mode, "robot": self.robot.name, "policy": f"`{src}`"}, 100.0, self.checkpoints()
+            )
         fields = {
             "mode": "training",
+            "robot": self.robot.name,
             "iteration": str(s.iteration),
             "env steps/s": f"{s.steps_per_s:,.0f}",
             "mean reward": f"{s.mean_reward:.2f}",
             "mean episode length": f"{s.mean_episode_length:.0f}",
         }
+        if s.stage:
+            fields["curriculum stage"] = str(s.stage)
         return Status(fields, round(100.0 * s.fraction_done, 1), self.checkpoints())
 
     def embedding(self) -> Embedding | None:

@@ -90,7 +90,7 @@ class ReplaySource:
             change.reply(ValueError(f"a replay cannot change {change.label!r}"))
 
     def status(self, frame: Frame | None) -> Status:
-        fields = {"mode": "replay", "file": f"`{self.recording.path.name}`"}
+        fields = {"mode": "replay", "robot": self.robot.name, "file": f"`{self.recording.path.name}`"}
         s = frame.status if frame is not None else {}
         if "iteration" in s and np.isfinite(s["iteration"]):
             fields |= {
@@ -99,6 +99,8 @@ class ReplaySource:
                 "mean reward": f"{s.get('mean_reward', np.nan):.2f}",
                 "mean episode length": f"{s.get('mean_episode_length', np.nan):.0f}",
             }
+            if s.get("stage", 0) > 0:
+                fields["curriculum stage"] = str(int(s["stage"]))
         progress = 100.0 * s.get("fraction_done", 1.0) if s else 100.0
         return Status(fields, round(float(np.nan_to_num(progress, nan=100.0)), 1))
 

@@ -34,7 +34,7 @@ def _write(out: Path, frames: list[np.ndarray], fps: float) -> Path:
     elif out.suffix.lower() == ".gif":
         iio.imwrite(out, np.stack(frames), duration=1000.0 / fps, loop=0)
     else:
-        raise ValueError(f"--out must end in .mp4, .gif, .webm or .png, got {out.name}")
+        raise ValueError(f"an output file must end in .mp4, .gif, .webm or .png, got {out.name}")
     return out
 
 

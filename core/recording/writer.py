@@ -1,16 +1,4 @@
-"""The session recording: frames in, a rerun `.rrd` out, and the same frames back. One owner of the format.
-
-What a recording holds, by entity path (`Paths` names each once; the writer and the reader both use it):
-- static: the config (markdown), the robot (its config with the MJCF inlined, so any robot replays), the
-  meta (shown worlds, gait names, command labels, format version), a ground box and each body's mesh;
-- per frame, on the `sim_time` timeline (and `iteration` while training): each body's transform (rerun's
-  xyzw quaternions), qpos (so a replay is exact), commands, gait, measured velocity, torques, foot
-  contacts, latents, reward terms, the frame's step and iteration, and the training status;
-- events: t-SNE snapshots (`Points2D` with labels) on `sim_time`, training metrics on `iteration`.
-
-Per-frame series are buffered and sent with `send_columns` about once a second (an `rr.log` call costs
-about 64 µs).
-"""
+"""Writing a session: frames in, a rerun `.rrd` out (per-frame series buffered, sent with `send_columns`)."""
 
 from __future__ import annotations
 
@@ -18,7 +6,6 @@ import json
 import shutil
 import threading
 import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -26,78 +13,15 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from ..robots import RobotCfg, get_robot
-from .commands import COMMAND_LABELS
-from .frames import Embedding, Frame, Kinematics, display_offsets
+from ...robots import RobotCfg
+from ..commands import COMMAND_LABELS
+from ..frames import Embedding, Frame, Kinematics, display_offsets
+from .format import APP_ID, FORMAT_VERSION, Paths, wxyz_to_xyzw
 
-APP_ID = "leglab"
-FORMAT_VERSION = 2
-"""1: qpos, commands, velocity, torques, latents, rewards; 2 adds gait, contacts, status, t-SNE, meta"""
 MIN_FREE_BYTES = 64 * 1024 * 1024
 """below this much free disk the recorder stops, with one warning, and the session goes on"""
 PALETTE = np.array([[230, 25, 75], [60, 180, 75], [67, 99, 216], [245, 130, 49], [145, 30, 180]])
 NUM_LATENT_PLOTTED = 6
-
-
-class RecordingError(ValueError):
-    """A file that is not a readable leglab recording; the message names the file."""
-
-
-class Paths:
-    """Every entity path of the format."""
-
-    CONFIG = "/config"
-    ROBOT = "/leglab/robot"
-    """the robot id (format 1), or its config as JSON with the MJCF inlined (format 2)"""
-    META = "/leglab/meta"
-    GROUND = "/world/ground"
-    TSNE = "/tsne"
-    TRAIN = "/train"
-    STEP = "/frame/step"
-    ITERATION = "/frame/iteration"
-    LATENT_NEURONS = "/latent_neurons"
-    PER_WORLD = ("qpos", "command", "gait", "velocity", "torques", "contacts", "latents")
-    """per-world series: /state/<kind>/w<k> for qpos, /<kind>/w<k> for the rest"""
-
-    @staticmethod
-    def world(k: int) -> str:
-        return f"/world/w{k}"
-
-    @staticmethod
-    def body(k: int, name: str) -> str:
-        return f"/world/w{k}/{name}"
-
-    @staticmethod
-    def series(kind: str, k: int) -> str:
-        return f"/state/qpos/w{k}" if kind == "qpos" else f"/{kind}/w{k}"
-
-    @staticmethod
-    def reward(name: str) -> str:
-        return f"/rewards/{name}"
-
-    @staticmethod
-    def status(key: str) -> str:
-        return f"/status/{key}"
-
-    @classmethod
-    def parse(cls, path: str) -> tuple[str, str] | None:
-        """(kind, key) of a per-frame series: ('qpos', '3'), ('rewards', 'collision'), ('step', '')…"""
-        if path == cls.STEP:
-            return "step", ""
-        if path == cls.ITERATION:
-            return "iteration", ""
-        head, _, last = path.rpartition("/")
-        if head == "/state/qpos" and last.startswith("w"):
-            return "qpos", last[1:]
-        if head.lstrip("/") in cls.PER_WORLD and last.startswith("w") and last[1:].isdigit():
-            return head.lstrip("/"), last[1:]
-        if head in ("/rewards", "/status"):
-            return head.lstrip("/"), last
-        return None
-
-
-def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
-    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
 def body_meshes(model: mujoco.MjModel) -> dict[int, object]:
@@ -301,134 +225,3 @@ def fresh_session_path(run_dir: Path) -> Path:
             n += 1
         rrd.rename(rrd.parent / f"session.{n}.rrd")
     return rrd
-
-
-# -- reading -----------------------------------------------------------------------------------------
-@dataclass
-class Recording:
-    path: Path
-    robot: RobotCfg
-    frames: list[Frame]
-    """in sim-time order"""
-    tsne: list[tuple[float, Embedding]] = field(default_factory=list)
-    """(sim time [s], snapshot) in time order"""
-    gait_names: tuple[str, ...] = ()
-    config_text: str = ""
-
-    @property
-    def reward_names(self) -> list[str]:
-        return list(dict.fromkeys(n for f in self.frames[:1] for n in f.rewards))
-
-
-def _column(chunk, name: str):
-    rb = chunk.to_record_batch()
-    return rb.column(name) if name in rb.schema.names else None
-
-
-def _text(chunk) -> str:
-    text = _column(chunk, "TextDocument:text")[0].as_py()
-    return str(text[0] if isinstance(text, list) else text)
-
-
-def _robot_from(text: str) -> RobotCfg:
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError:
-        return get_robot(text)  # format 1: the robot's id
-    return RobotCfg.from_dict(d)
-
-
-def read_recording(path: Path) -> Recording:
-    """Everything a session recorded; a truncated file gives what it holds."""
-    from rerun.chunk import RrdReader
-
-    from .gaits import gait_names_for
-
-    path = Path(path)
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such recording")
-    try:
-        chunks = list(RrdReader(path).stream())
-    except Exception as e:
-        raise RecordingError(f"{path} is not a readable rerun recording ({e})") from None
-    robot, meta, config = None, {}, ""
-    series: dict[tuple[str, str], dict[int, np.ndarray]] = {}
-    tsne: list[tuple[float, Embedding]] = []
-    for ch in chunks:
-        ep = ch.entity_path
-        if ep in (Paths.ROBOT, Paths.META, Paths.CONFIG):
-            text = _text(ch)
-            if ep == Paths.ROBOT:
-                robot = _robot_from(text)
-            elif ep == Paths.META:
-                meta = json.loads(text)
-            else:
-                config = text
-            continue
-        t = _column(ch, "sim_time")
-        if ep == Paths.TSNE and t is not None:
-            pos, labels = _column(ch, "Points2D:positions"), _column(ch, "Points2D:labels")
-            for ti, p, lab in zip(
-                t.cast("int64").to_numpy(), pos.to_pylist(), labels.to_pylist(), strict=True
-            ):
-                tsne.append(
-                    (ti * 1e-9, Embedding(np.array(p, np.float32).reshape(-1, 2), [str(x) for x in lab]))
-                )
-            continue
-        key = Paths.parse(ep)
-        vals = _column(ch, "Scalars:scalars")
-        if key is None or ch.is_static or t is None or vals is None:
-            continue
-        store = series.setdefault(key, {})
-        for ti, v in zip(t.cast("int64").to_numpy(), vals, strict=True):
-            store[int(ti)] = np.asarray(v.values, dtype=np.float64)
-    worlds = sorted(int(k) for kind, k in series if kind == "qpos")
-    if robot is None or not worlds:
-        raise RecordingError(f"{path} is a rerun file but not a leglab session (no robot or qpos)")
-    gait_names = tuple(meta.get("gaits") or gait_names_for(robot.num_feet))
-    times = sorted(set.intersection(*(set(series["qpos", str(w)]) for w in worlds)))
-    rewards = [k for kind, k in series if kind == "rewards"]
-    status = [k for kind, k in series if kind == "status"]
-    n_j, n_f = robot.num_joints, robot.num_feet
-
-    def stack(kind: str, ti: int, width: int) -> np.ndarray:
-        return np.stack([series.get((kind, str(w)), {}).get(ti, np.full(width, np.nan)) for w in worlds])
-
-    def scalar(kind: str, key: str, ti: int, default=np.nan) -> float:
-        v = series.get((kind, key), {}).get(ti)
-        return default if v is None else float(v[0])
-
-    has_lat = all(("latents", str(w)) in series for w in worlds)
-    has_gait = all(("gait", str(w)) in series for w in worlds)
-    frames = []
-    for i, ti in enumerate(times):
-        it = scalar("iteration", "", ti)
-        gait_idx = stack("gait", ti, 1)[:, 0] if has_gait else np.full(len(worlds), -1)
-        frames.append(
-            Frame(
-                t=ti * 1e-9,
-                step=int(scalar("step", "", ti, i)),
-                worlds=np.array(meta.get("worlds", worlds)),
-                qpos=stack("qpos", ti, 0),
-                command=stack("command", ti, len(COMMAND_LABELS)).astype(np.float32),
-                gait=[
-                    gait_names[int(g)] if 0 <= g < len(gait_names) else _default_gait(gait_names)
-                    for g in gait_idx
-                ],
-                velocity=stack("velocity", ti, 3).astype(np.float32),
-                torques=stack("torques", ti, n_j).astype(np.float32),
-                contacts=np.nan_to_num(stack("contacts", ti, n_f)) > 0.5,
-                rewards={r: scalar("rewards", r, ti) for r in rewards},
-                latents=stack("latents", ti, 0).astype(np.float32) if has_lat else None,
-                iteration=None if np.isnan(it) else int(it),
-                status={s: scalar("status", s, ti) for s in status},
-            )
-        )
-    if not frames:
-        raise RecordingError(f"{path} holds no frames")
-    tsne.sort(key=lambda e: e[0])
-    return Recording(path, robot, frames, tsne, gait_names, config)
-
-
-def _default_gait(names: tuple[str, ...]) -> str:
-    return "trot" if "trot" in names else names[0]

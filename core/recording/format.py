@@ -1,0 +1,70 @@
+"""The recording format: its version and every entity path, named once for the writer and the reader."""
+
+from __future__ import annotations
+
+import numpy as np
+
+APP_ID = "leglab"
+FORMAT_VERSION = 2
+"""1: qpos, commands, velocity, torques, latents, rewards; 2 adds gait, contacts, status, t-SNE, meta"""
+
+
+class RecordingError(ValueError):
+    """A file that is not a readable leglab recording; the message names the file."""
+
+
+class Paths:
+    """Every entity path of the format."""
+
+    CONFIG = "/config"
+    ROBOT = "/leglab/robot"
+    """the robot id (format 1), or its config as JSON with the MJCF inlined (format 2)"""
+    META = "/leglab/meta"
+    GROUND = "/world/ground"
+    TSNE = "/tsne"
+    TRAIN = "/train"
+    STEP = "/frame/step"
+    ITERATION = "/frame/iteration"
+    LATENT_NEURONS = "/latent_neurons"
+    PER_WORLD = ("qpos", "command", "gait", "velocity", "torques", "contacts", "latents")
+    """per-world series: /state/<kind>/w<k> for qpos, /<kind>/w<k> for the rest"""
+
+    @staticmethod
+    def world(k: int) -> str:
+        return f"/world/w{k}"
+
+    @staticmethod
+    def body(k: int, name: str) -> str:
+        return f"/world/w{k}/{name}"
+
+    @staticmethod
+    def series(kind: str, k: int) -> str:
+        return f"/state/qpos/w{k}" if kind == "qpos" else f"/{kind}/w{k}"
+
+    @staticmethod
+    def reward(name: str) -> str:
+        return f"/rewards/{name}"
+
+    @staticmethod
+    def status(key: str) -> str:
+        return f"/status/{key}"
+
+    @classmethod
+    def parse(cls, path: str) -> tuple[str, str] | None:
+        """(kind, key) of a per-frame series: ('qpos', '3'), ('rewards', 'collision'), ('step', '')…"""
+        if path == cls.STEP:
+            return "step", ""
+        if path == cls.ITERATION:
+            return "iteration", ""
+        head, _, last = path.rpartition("/")
+        if head == "/state/qpos" and last.startswith("w"):
+            return "qpos", last[1:]
+        if head.lstrip("/") in cls.PER_WORLD and last.startswith("w") and last[1:].isdigit():
+            return head.lstrip("/"), last[1:]
+        if head in ("/rewards", "/status"):
+            return head.lstrip("/"), last
+        return None
+
+
+def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
