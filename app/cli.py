@@ -16,47 +16,27 @@ from ..policies.evaluate import EvalCommand
 
 
 @dataclass
-class Train:
-    """Train a policy with rsl_rl PPO; checkpoints and config go to the run folder."""
+class Task:
+    """The task flags `train` and `serve` share; defaults and checks are EnvCfg's own."""
 
-    robot: str = "quadruped"
-    gait: str = "trot"
-    action: str = "instruction"
-    """instruction (feedforward + bounded feedback) or joint (baseline)"""
-    method: str = "inl"
-    """inl (instruction learning), mimic (imitation with a mimic reward), bc_curriculum (seed 001), or
-    inl_fixed_start (INL under seed 001's fixed-command first stage); the imitation methods use the joint action"""
+    robot: str = EnvCfg.robot
+    """robot id (see leglab.robots)"""
+    gait: str = EnvCfg.gait
+    """gait id (stand, step, trot, pace, bound, pronk for a quadruped)"""
     gaits: tuple[str, ...] = ()
     """train one gait-conditioned policy over these gaits, drawn per world (e.g. --gaits step trot pace
     bound pronk); the page's gait dropdown then switches its gait live"""
-    terrain: str = "flat"
+    action: str = ActionCfg.kind
+    """instruction (feedforward + bounded feedback) or joint (baseline)"""
+    terrain: str = EnvCfg.terrain
     """flat, rock, moss, snow, sand or rough"""
-    num_envs: int = 512
-    minutes: float | None = None
-    """wall-clock budget [min]; the default budget is 3 minutes"""
-    iterations: int | None = None
-    """iteration budget (instead of --minutes)"""
-    seed: int = 0
-    run_dir: Path | None = None
-    """default: runs/<robot>_<gait>_<action>"""
-    resume: bool = False
-    """continue from the latest checkpoint in the run folder"""
-    no_record: bool = False
-    """do not write session.rrd"""
+    num_envs: int = EnvCfg.num_envs
+    """parallel worlds"""
+    seed: int = EnvCfg.seed
 
-    def __call__(self) -> None:
-        from ..core.recording import fresh_session_path
-        from ..policies.methods import get_method
-        from ..policies.ppo_cfg import PPOCfg
-        from ..policies.train import Trainer, default_run_dir
-        from .lab.live import follow_training, record_session
-
-        if self.minutes is not None and self.iterations is not None:
-            raise ValueError("give --minutes or --iterations, not both")
+    def env_cfg(self) -> EnvCfg:
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
-        if self.minutes is not None and self.minutes <= 0:
-            raise ValueError(f"--minutes must be positive, got {self.minutes}")
         if self.action not in ACTIONS:
             raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
         cfg = EnvCfg(
@@ -69,6 +49,39 @@ class Train:
         )
         cfg.commands.gaits = tuple(self.gaits)
         cfg.validate()
+        return cfg
+
+
+@dataclass
+class Train(Task):
+    """Train a policy with rsl_rl PPO; checkpoints and config go to the run folder."""
+
+    method: str = "inl"
+    """inl (instruction learning), mimic (imitation with a mimic reward), bc_curriculum (seed 001), or
+    inl_fixed_start (INL under seed 001's fixed-command first stage); the imitation methods use the joint action"""
+    minutes: float | None = None
+    """wall-clock budget [min]; the default budget is 3 minutes"""
+    iterations: int | None = None
+    """iteration budget (instead of --minutes)"""
+    run_dir: Path | None = None
+    """default: runs/<robot>_<gait>_<action>"""
+    resume: bool = False
+    """continue from the latest checkpoint in the run folder"""
+    no_record: bool = False
+    """do not write session.rrd"""
+
+    def __call__(self) -> None:
+        from ..core.recording import fresh_session_path
+        from ..policies.methods import get_method
+        from ..policies.ppo_cfg import PPOCfg
+        from ..policies.train import Trainer, default_run_dir
+        from .lab.live import SHOWN_WORLDS, follow_training, record_session
+
+        if self.minutes is not None and self.iterations is not None:
+            raise ValueError("give --minutes or --iterations, not both")
+        if self.minutes is not None and self.minutes <= 0:
+            raise ValueError(f"--minutes must be positive, got {self.minutes}")
+        cfg = self.env_cfg()
         get_method(self.method)
         name = self.action if self.method == "inl" else self.method
         run_dir = self.run_dir or default_run_dir(self.robot, cfg.gait_label, name)
@@ -77,7 +90,9 @@ class Train:
             minutes = 3.0
         trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, method=self.method)
         rrd = None if self.no_record else fresh_session_path(run_dir)
-        stream, recorder = record_session(trainer.env, rrd, 16, f"```json\n{trainer.config_text}\n```")
+        stream, recorder = record_session(
+            trainer.env, rrd, SHOWN_WORLDS, f"```json\n{trainer.config_text}\n```"
+        )
         follow_training(trainer, stream, recorder)
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
@@ -150,65 +165,39 @@ class Bench:
     json: bool = False
 
     def __call__(self) -> None:
-        from .bench.throughput import run_bench
-
         if self.browser:
-            from .bench.browser import browser_bench
+            from .bench.browser import browser_bench, print_browser_bench
 
+            cfg = EnvCfg(robot=self.robot, num_envs=self.num_envs)
             res = browser_bench(
-                EnvCfg(robot=self.robot, num_envs=self.num_envs),
+                cfg,
+                changes=self.changes,
                 run_dir=self.run_dir,
                 fixed_dpr=self.fixed_dpr,
                 msaa=self.msaa,
                 webgl=self.webgl,
-                changes=self.changes,
             )
-            print(
-                f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots ({res['webgl_renderer']}), server "
-                f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
-                f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
-                f"p95 {res['queue_p95_ms']:.0f} ms)"
-            )
-            if self.json:
-                print(json.dumps(res))
-            return
+            print_browser_bench(res)
+        else:
+            from .bench.throughput import print_bench, run_bench
 
-        res = run_bench(self.robot, self.num_envs, self.seconds, self.iterations, self.viewer, self.record)
-        lim = res["limit_sps"]
-        print(
-            f"physics limit : {lim:10.0f} env steps/s  (random targets; {res['limit_standing_sps']:.0f} standing still)"
-        )
-        print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
-        print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
-        if self.record:
-            r = res["record_train_sps"]
-            print(f"PPO + record  : {r:10.0f} env steps/s  ({res['record_ratio']:.2f} × PPO alone)")
-        if self.viewer:
-            v = res["viewer_train_sps"]
-            print(
-                f"PPO + viewer  : {v:10.0f} env steps/s  ({res['viewer_ratio']:.2f} × PPO alone; "
-                f"{res['viewer_fps']:.0f} frames/s streamed to a headless client)"
+            res = run_bench(
+                self.robot, self.num_envs, self.seconds, self.iterations, self.viewer, self.record
             )
+            print_bench(res)
         if self.json:
             print(json.dumps(res))
 
 
 @dataclass
-class Serve:
+class Serve(Task):
     """The live lab: train the default quadruped in the browser, or play a trained run (--run-dir)."""
 
     run_dir: Path | None = None
-    """play this run's latest checkpoint instead of training"""
+    """play this run's latest checkpoint instead of training (play mode simulates only the shown worlds)"""
     host: str = "127.0.0.1"
     """interface to listen on; the default serves this machine only"""
     port: int = 8080
-    robot: str = "quadruped"
-    gait: str = "trot"
-    gaits: tuple[str, ...] = ()
-    """train one gait-conditioned policy over these gaits (the gait dropdown then switches it live)"""
-    action: str = "instruction"
-    num_envs: int = 512
-    """training worlds (play mode simulates only the shown ones)"""
     shown: int = 16
     """worlds drawn in the browser"""
     minutes: float | None = None
@@ -221,15 +210,9 @@ class Serve:
     def __call__(self) -> None:
         from .lab.serve import serve
 
-        if self.num_envs <= 0 or self.shown <= 0:
-            raise ValueError("--num-envs and --shown must be positive")
-        if self.action not in ACTIONS:
-            raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
-        cfg = EnvCfg(
-            robot=self.robot, gait=self.gait, num_envs=self.num_envs, action=ActionCfg(kind=self.action)
-        )
-        cfg.commands.gaits = tuple(self.gaits)
-        cfg.validate()
+        if self.shown <= 0:
+            raise ValueError(f"--shown must be positive, got {self.shown}")
+        cfg = self.env_cfg()
         serve(
             cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record
         )

@@ -72,6 +72,8 @@ class VelocityEnv(VecEnv):
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
         self.reward_terms = build_terms(cfg.rewards, self.gait_names, self.dt)
+        # the feet in the trunk frame cost a kinematics pass per step: only for the terms that read them
+        self.needs_feet = any(t.name in imitation.READS_FEET for t in self.reward_terms)
         self.feet_table = imitation.reference_feet_table(m, self.robot, self.sim.qpos0, self.foot_site_ids)
 
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
@@ -96,7 +98,8 @@ class VelocityEnv(VecEnv):
         self.command.sample(np.arange(n))
         self._read_state()
         self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
-        self.critic_obs = ObsLayout(ACTOR_TERMS + PRIVILEGED_TERMS, self.state)
+        self.privileged_obs = ObsLayout(PRIVILEGED_TERMS, self.state)
+        """the critic sees the actor's observation, then these"""
         self._obs = self._observations()
 
     def obs_slice(self, name: str) -> slice:
@@ -302,8 +305,10 @@ class VelocityEnv(VecEnv):
             foot_vel=self.foot_vel,
             feet_trunk=imitation.feet_in_trunk(
                 self.site_xpos[:, self.foot_site_ids], s.xpos[:, self.trunk_body], s.xmat[:, self.trunk_body]
-            ),
-            ref_feet_trunk=imitation.reference_feet(self.feet_table, self.lift),
+            )
+            if self.needs_feet
+            else None,
+            ref_feet_trunk=imitation.reference_feet(self.feet_table, self.lift) if self.needs_feet else None,
             undesired_contacts=self.undesired_contacts,
             base_lin_vel=self.base_lin_vel,
             base_ang_vel=self.base_ang_vel,
@@ -318,5 +323,5 @@ class VelocityEnv(VecEnv):
 
     def _observations(self) -> TensorDict:
         actor = torch.from_numpy(self.actor_obs.compute(self.state))
-        critic = torch.from_numpy(self.critic_obs.compute(self.state))
+        critic = torch.cat([actor, torch.from_numpy(self.privileged_obs.compute(self.state))], dim=1)
         return TensorDict({"actor": actor, "critic": critic}, batch_size=[self.num_envs])

@@ -97,6 +97,9 @@ def mimic_root_vel(s: TaskState) -> np.ndarray:
     return np.exp(-2.0 * v_err - 0.2 * w_err)
 
 
+READS_FEET = {"mimic_end_effector"}
+"""the terms that read `TaskState.feet_trunk` and `ref_feet_trunk` (the env computes them only for these)"""
+
 MIMIC_WEIGHTS = {
     # DeepMimic's split (pose 0.65, velocity 0.1, end effector 0.15, root 0.1), with the root velocity
     # given more weight because it carries the velocity command

@@ -57,10 +57,11 @@ class TaskState:
     """(N, F) touch-sensor force on each foot [N]"""
     foot_vel: np.ndarray
     """(N, F, 3) world velocity of each foot over the last step [m/s]"""
-    feet_trunk: np.ndarray
-    """(N, F, 3) foot positions in the trunk frame [m]"""
-    ref_feet_trunk: np.ndarray
-    """(N, F, 3) the reference motion's foot positions in the trunk frame [m]"""
+    feet_trunk: np.ndarray | None
+    """(N, F, 3) foot positions in the trunk frame [m]; None unless an active term reads it
+    (core.imitation.READS_FEET)"""
+    ref_feet_trunk: np.ndarray | None
+    """(N, F, 3) the reference motion's foot positions in the trunk frame [m]; likewise"""
     undesired_contacts: np.ndarray
     """(N, C) links that should not touch the ground and do"""
     base_lin_vel: np.ndarray

@@ -237,3 +237,19 @@ def test_frames_round_trip_through_a_recording_field_by_field(tmp_path):
     ((t, got),) = rec.tsne
     assert t == pytest.approx(10 * env.dt) and got.labels == emb.labels
     np.testing.assert_allclose(got.points, emb.points)
+
+
+@pytest.mark.parametrize("robot", ['{"name": "x", "joint_names": ["a"]}', "no-such-robot"])
+def test_a_recording_with_an_unreadable_robot_is_a_clear_error(tmp_path, robot):
+    import rerun as rr
+
+    path = tmp_path / "odd.rrd"
+    rec = rr.RecordingStream("leglab")
+    rec.save(str(path))
+    rec.log("/leglab/robot", rr.TextDocument(robot), static=True)
+    rec.set_time("sim_time", duration=0.1)
+    rec.log("/state/qpos/w0", rr.Scalars(np.zeros(19)))
+    rec.flush()
+    rec.disconnect()
+    with pytest.raises(RecordingError, match="odd.rrd"):
+        read_recording(path)

@@ -283,3 +283,12 @@ def browser_bench(
         "seen_p50_ms": float(np.percentile(seen, 50)),
         "seen_p95_ms": float(np.percentile(seen, 95)),
     }
+
+
+def print_browser_bench(res: dict) -> None:
+    print(
+        f"page ({res['mode']}): {res['page_fps']:.1f} fps with {res['shown']} robots ({res['webgl_renderer']}), server "
+        f"{res['viewer_fps']:.1f} scene updates/s; vx slider → sim p50 {res['slider_p50_ms']:.0f} ms, "
+        f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
+        f"p95 {res['queue_p95_ms']:.0f} ms)"
+    )

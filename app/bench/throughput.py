@@ -69,14 +69,14 @@ def train_sps(cfg: EnvCfg, iterations: int, record: bool = False) -> float:
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
     """
     from ...core.recording import fresh_session_path
-    from ..lab.live import follow_training, record_session
+    from ..lab.live import SHOWN_WORLDS, follow_training, record_session
 
     with tempfile.TemporaryDirectory() as d:
         trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True)
         recorder = None
         if record:
             stream, recorder = record_session(
-                trainer.env, fresh_session_path(Path(d)), 16, trainer.config_text
+                trainer.env, fresh_session_path(Path(d)), SHOWN_WORLDS, trainer.config_text
             )
             follow_training(trainer, stream, recorder)
         trainer.run(iterations=1)
@@ -178,3 +178,21 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[flo
             viewer.stop()
             lab.shutdown()
         return iterations * lab.trainer.ppo.num_steps_per_env * cfg.num_envs / dt, info
+
+
+def print_bench(res: dict) -> None:
+    lim = res["limit_sps"]
+    print(
+        f"physics limit : {lim:10.0f} env steps/s  (random targets; {res['limit_standing_sps']:.0f} standing still)"
+    )
+    print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
+    print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
+    if "record_train_sps" in res:
+        r = res["record_train_sps"]
+        print(f"PPO + record  : {r:10.0f} env steps/s  ({res['record_ratio']:.2f} × PPO alone)")
+    if "viewer_train_sps" in res:
+        v = res["viewer_train_sps"]
+        print(
+            f"PPO + viewer  : {v:10.0f} env steps/s  ({res['viewer_ratio']:.2f} × PPO alone; "
+            f"{res['viewer_fps']:.0f} frames/s streamed to a headless client)"
+        )

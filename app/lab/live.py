@@ -29,6 +29,11 @@ from ...policies.train import IterationStats, Trainer
 from .source import Change, Status, clamped
 from .tsne import TsneWorker, vx_label
 
+CHOICES_EVERY_S = 5.0
+"""how often the checkpoint dropdown's choices are listed again [s]"""
+SHOWN_WORLDS = 16
+"""worlds a page shows and a session records, unless told otherwise"""
+
 
 def record_session(
     env: VelocityEnv, path: Path | None, num_shown: int, config_text: str
@@ -71,7 +76,7 @@ class Lab:
         runs_root: Path,
         run_dir: Path | None = None,
         train_cfg: EnvCfg | None = None,
-        num_shown: int = 16,
+        num_shown: int = SHOWN_WORLDS,
         train_minutes: float | None = None,
         train_iterations: int | None = None,
         ppo: PPOCfg | None = None,
@@ -129,6 +134,7 @@ class Lab:
         self.tsne = TsneWorker(self._on_embedding)
         self.tsne.on_error = lambda e: self._notices.put(("t-SNE", str(e)))
         self.tsne_every = 0.0
+        self._choices_at, self._choices_cache = -1e9, []
         self._last_tsne_sample = self._last_tsne_auto = 0.0
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-sim")
 
@@ -214,7 +220,7 @@ class Lab:
         }
         if s.stage:
             fields["curriculum stage"] = str(s.stage)
-        return Status(fields, round(100.0 * s.fraction_done, 1), self.checkpoints())
+        return Status(fields, round(100.0 * s.fraction_done, 1), self._choices())
 
     def embedding(self) -> Embedding | None:
         return self.tsne.last
@@ -323,7 +329,9 @@ class Lab:
         if ch.label == "save checkpoint":
             if self.trainer is None:
                 raise ValueError("not training: nothing to save")
-            return str(self.trainer.save())
+            saved = str(self.trainer.save())
+            self._choices_at = -1e9  # the page lists it at once
+            return saved
         if ch.label == "checkpoint":
             return self._load_policy(self.checkpoint_path(str(ch.value)))
         return env.command.apply(worlds, ch.label, ch.value)
@@ -341,6 +349,13 @@ class Lab:
         return str(policy.checkpoint)
 
     # -- what the page may pick ----------------------------------------------------------------------
+    def _choices(self) -> list[str]:
+        """`checkpoints()`, listed again at most every 5 s: the panel asks at 5 Hz, a runs folder can be large."""
+        now = time.perf_counter()
+        if now - self._choices_at > CHOICES_EVERY_S:
+            self._choices_at, self._choices_cache = now, self.checkpoints()
+        return self._choices_cache
+
     def checkpoints(self) -> list[str]:
         """Checkpoint files under the runs folder, as paths relative to it."""
         out = []

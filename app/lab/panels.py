@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections import deque
 
 import numpy as np
@@ -124,7 +123,6 @@ class StatusPanel:
         self.text = gui.add_markdown("")
         # not animated: the moving stripes restyle the page every frame (main thread 16% → 12% busy)
         self.progress = gui.add_progress_bar(0.0, animated=False)
-        self._last_choices = 0.0
 
     def update(self, status: Status, checkpoint: viser.GuiDropdownHandle | None) -> None:
         # written only when changed: each write re-renders the panel, which a software-WebGL page
@@ -134,9 +132,9 @@ class StatusPanel:
             self.text.content = text
         if self.progress.value != status.progress:
             self.progress.value = status.progress
-        now = time.perf_counter()
-        if checkpoint is not None and status.checkpoints is not None and now - self._last_choices > 5.0:
-            self._last_choices = now  # new checkpoints appear as training saves them
+        if (
+            checkpoint is not None and status.checkpoints is not None
+        ):  # new ones appear as training saves them
             opts = ("(none)", *status.checkpoints)
             if tuple(checkpoint.options) != opts:
                 checkpoint.options = opts

@@ -68,11 +68,14 @@ def read_recording(path: Path) -> Recording:
         ep = ch.entity_path
         if ep in (Paths.ROBOT, Paths.META, Paths.CONFIG):
             text = _text(ch)
-            if ep == Paths.ROBOT:
-                robot = _robot_from(text)
-            elif ep == Paths.META:
-                meta = json.loads(text)
-            else:
+            try:
+                if ep == Paths.ROBOT:
+                    robot = _robot_from(text)
+                elif ep == Paths.META:
+                    meta = json.loads(text)
+            except (ValueError, TypeError) as e:
+                raise RecordingError(f"{path}: its {ep} entry is unreadable ({e})") from None
+            if ep == Paths.CONFIG:
                 config = text
             continue
         t = _column(ch, "sim_time")
