@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+from functools import cached_property
 from pathlib import Path
 
 import mujoco
@@ -68,7 +69,7 @@ class RobotCfg:
     def num_feet(self) -> int:
         return len(self.legs)
 
-    @property
+    @cached_property
     def leg_of_joint(self) -> tuple[int, ...]:
         """The leg index of each joint, from the joint names' prefixes."""
         out = []
@@ -79,7 +80,7 @@ class RobotCfg:
             out.append(max(legs, key=lambda i: len(self.legs[i])))
         return tuple(out)
 
-    @property
+    @cached_property
     def joint_dirs(self) -> tuple[float, ...]:
         """Each joint's feedforward lift per unit amplitude (its leg's `swing_dirs` by position in the leg)."""
         seen: dict[int, int] = {}
@@ -90,7 +91,7 @@ class RobotCfg:
             out.append(self.swing_dirs[i] if i < len(self.swing_dirs) else 0.0)
         return tuple(out)
 
-    @property
+    @cached_property
     def swing_joints(self) -> tuple[int, ...]:
         """Per leg, the joint whose flexion is the amplitude (the thigh of a three-joint leg)."""
         dirs, legs = self.joint_dirs, self.leg_of_joint
