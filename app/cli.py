@@ -63,6 +63,9 @@ class Train(Task):
     """wall-clock budget [min]; the default budget is 3 minutes"""
     iterations: int | None = None
     """iteration budget (instead of --minutes)"""
+    env_steps: int | None = None
+    """budget in env steps, all worlds together (instead of --minutes): training stops at the first
+    iteration boundary at or past it, and a resumed run counts the steps it already had"""
     run_dir: Path | None = None
     """default: runs/<robot>_<gait>_<action>"""
     resume: bool = False
@@ -77,16 +80,18 @@ class Train(Task):
         from ..policies.train import Trainer, default_run_dir
         from .lab.live import SHOWN_WORLDS, follow_training, record_session
 
-        if self.minutes is not None and self.iterations is not None:
-            raise ValueError("give --minutes or --iterations, not both")
+        if sum(x is not None for x in (self.minutes, self.iterations, self.env_steps)) > 1:
+            raise ValueError("give one of --minutes, --iterations or --env-steps")
+        if self.env_steps is not None and self.env_steps <= 0:
+            raise ValueError(f"--env-steps must be positive, got {self.env_steps}")
         if self.minutes is not None and self.minutes <= 0:
             raise ValueError(f"--minutes must be positive, got {self.minutes}")
         cfg = self.env_cfg()
         get_method(self.method)
         name = self.action if self.method == "inl" else self.method
         run_dir = self.run_dir or default_run_dir(self.robot, cfg.gait_label, name)
-        minutes = self.minutes if self.iterations is None and self.minutes is not None else None
-        if self.iterations is None and minutes is None:
+        minutes = self.minutes
+        if self.iterations is None and self.env_steps is None and minutes is None:
             minutes = 3.0
         trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, method=self.method)
         rrd = None if self.no_record else fresh_session_path(run_dir)
@@ -99,7 +104,7 @@ class Train(Task):
         gait = "+".join(self.gaits) if self.gaits else self.gait
         print(f"training {self.robot} {gait} ({name}) with {self.num_envs} worlds → {run_dir}")
         try:
-            ckpt = trainer.run(minutes=minutes, iterations=self.iterations)
+            ckpt = trainer.run(minutes=minutes, iterations=self.iterations, env_steps=self.env_steps)
         finally:
             if recorder is not None:
                 recorder.close()

@@ -207,7 +207,20 @@ class Trainer:
         if frac >= 1.0 or self.stop_requested:
             raise _BudgetReached
 
-    def run(self, minutes: float | None = None, iterations: int | None = None) -> Path:
+    def run(
+        self, minutes: float | None = None, iterations: int | None = None, env_steps: int | None = None
+    ) -> Path:
+        """Train for `minutes` of wall clock, `iterations` more iterations, or until the run holds `env_steps`
+        env steps in all (counted from iteration numbers, so a resumed run counts what it had): it stops at
+        the first iteration boundary at or past them."""
+        if env_steps is not None:
+            if env_steps <= 0:
+                raise ValueError(f"the training budget in env steps must be positive, got {env_steps}")
+            per_it = self.ppo.num_steps_per_env * self.env.num_envs
+            left = -(-(env_steps - self.steps_done(self.runner.current_learning_iteration)) // per_it)
+            if left <= 0 and self.resumed_from is not None:  # the run already holds them: nothing to save
+                return self.resumed_from
+            iterations = left
         if minutes is not None and minutes <= 0:
             raise ValueError(f"the training budget in minutes must be positive, got {minutes}")
         if iterations is not None and iterations <= 0:

@@ -71,6 +71,11 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["report", "gaits", "--gait-factor", "0"], "--gait-factor must be at least 1"),
         (["report", "gaits", "--gaits", "pace"], "must include trot"),
         (["bench", "--browser", "--changes", "0"], "--changes must be at least 1"),
+        (["train", "--env-steps", "0"], "--env-steps must be positive"),
+        (
+            ["train", "--env-steps", "100", "--iterations", "2"],
+            "give one of --minutes, --iterations or --env-steps",
+        ),
     ],
 )
 def test_bad_train_arguments_name_the_valid_values(args, message, capsys):
@@ -86,3 +91,29 @@ def test_sigkill_loses_at_most_one_interval_and_resume_continues(tmp_path, sigki
     assert "resuming from" in r.stdout and "model_25.pt" in r.stdout
     iters = sorted(int(p.stem.split("_")[1]) for p in d.glob("model_*.pt"))
     assert iters[-1] == 27
+
+
+def test_env_steps_stop_at_the_first_iteration_boundary_past_them_and_resume_counts_what_was_done(tmp_path):
+    d = tmp_path / "budget"
+    per_it = 24 * 16  # steps per env per iteration × worlds
+    assert main(["train", "--num-envs", "16", "--env-steps", "1000", "--run-dir", str(d), "--no-record"]) == 0
+    steps = [int(line.split(",")[1]) for line in (d / "progress.csv").read_text().splitlines()[1:]]
+    assert steps[-1] >= 1000 > steps[-1] - per_it  # 3 iterations: 1152 steps
+    args = [
+        "train",
+        "--num-envs",
+        "16",
+        "--env-steps",
+        "2000",
+        "--run-dir",
+        str(d),
+        "--no-record",
+        "--resume",
+    ]
+    assert main(args) == 0
+    steps = [int(line.split(",")[1]) for line in (d / "progress.csv").read_text().splitlines()[1:]]
+    assert steps[-1] >= 2000 > steps[-1] - per_it and len(steps) == 6, steps  # 3 more, not 6 more
+    ckpts = sorted(p.name for p in d.glob("model_*.pt"))
+    assert main(args) == 0  # the run already holds them: nothing more is trained, and no checkpoint is added
+    assert len((d / "progress.csv").read_text().splitlines()[1:]) == 6
+    assert sorted(p.name for p in d.glob("model_*.pt")) == ckpts
