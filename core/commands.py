@@ -85,7 +85,7 @@ class VelocityCommand:
         self.rng = rng
         self.gait_names = gait_names
         self.values = np.zeros((num_envs, len(COMMANDS)), dtype=np.float32)
-        self.values[:, 3:] = 1.0
+        self.values[:, VELOCITY_COLUMNS:] = 1.0  # the scales start at the nominal gait
         # views into `values`: the velocity command and the two motion-adaption scales
         self.cmd = self.values[:, :VELOCITY_COLUMNS]
         self.period_scale = self.values[:, COMMAND_NAMES.index("period_scale")]
@@ -131,16 +131,19 @@ class VelocityCommand:
             self.apply(ids, "gait", gait)
 
     def controls(self) -> list[Control]:
-        out = []
-        for f in COMMANDS:
-            low, high = f.gui_range or getattr(self.cfg, f.name)
-            out.append(Control(f.label, "slider", low, high, f.step, f.default, refreshed=True))
+        out = [
+            Control(f.label, "slider", *self._range(f), f.step, f.default, refreshed=True) for f in COMMANDS
+        ]
         out.append(
             Control("gait", "dropdown", default=self.gait_names[0], options=self.gait_names, refreshed=True)
         )
         out.append(Control("apply to all", "scope", default=False))
         out += [Control(f.measured, "number", step=0.01, refreshed=True) for f in COMMANDS if f.measured]
         return out
+
+    def _range(self, f: CommandField) -> tuple[float, float]:
+        """A control's range: its own, or the training range (which a curriculum may change)."""
+        return f.gui_range or getattr(self.cfg, f.name)
 
     def apply(self, ids: np.ndarray, key: str, value: float | str) -> float | str:
         """Clamp `value` to the control's range and write it to worlds `ids`; return what was written."""
@@ -153,8 +156,7 @@ class VelocityCommand:
         v = float(value)
         if not np.isfinite(v):
             raise ValueError(f"{f.label} must be a finite number, got {value!r}")
-        low, high = f.gui_range or getattr(self.cfg, f.name)
-        v = float(np.clip(v, low, high))
+        v = float(np.clip(v, *self._range(f)))
         self.values[ids, COMMANDS.index(f)] = v
         self.held[ids] = True
         return v

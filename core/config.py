@@ -171,18 +171,18 @@ class EnvCfg:
         act = ActionCfg(**({"gait_periods": {}} | d.pop("action")))
         rew = d.pop("rewards")
         # a run saved before reward params had its kernels' constants as fields
-        old = {
-            "tracking_sigma": ("track_lin_vel_xy_exp", "track_ang_vel_z_exp"),
-            "air_time_target": ("feet_air_time",),
-            "foot_force_sigma": ("swing_foot_force",),
-            "foot_speed_sigma": ("stance_foot_speed",),
+        old = {  # old field → (its parameter's name, the terms that read it)
+            "tracking_sigma": ("sigma", ("track_lin_vel_xy_exp", "track_ang_vel_z_exp")),
+            "air_time_target": ("target", ("feet_air_time",)),
+            "foot_force_sigma": ("sigma", ("swing_foot_force",)),
+            "foot_speed_sigma": ("sigma", ("stance_foot_speed",)),
         }
         params = rew.setdefault("params", {})
-        for key, terms in old.items():
+        for key, (param, terms) in old.items():
             if key in rew:
                 v = rew.pop(key)
                 for t in terms:
-                    params.setdefault(t, {})["target" if key == "air_time_target" else "sigma"] = v
+                    params.setdefault(t, {})[param] = v
         rew = RewardCfg(**rew)
         d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
         return EnvCfg(**d, commands=cmd, action=act, rewards=rew)

@@ -74,7 +74,11 @@ class VelocityEnv(VecEnv):
         self.reward_terms = build_terms(cfg.rewards, self.gait_names, self.dt)
         # the feet in the trunk frame cost a kinematics pass per step: only for the terms that read them
         self.needs_feet = any(t.name in imitation.READS_FEET for t in self.reward_terms)
-        self.feet_table = imitation.reference_feet_table(m, self.robot, self.sim.qpos0, self.foot_site_ids)
+        self.feet_table = (
+            imitation.reference_feet_table(m, self.robot, self.sim.qpos0, self.foot_site_ids)
+            if self.needs_feet
+            else None
+        )
 
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)

@@ -26,7 +26,7 @@ from ...policies.checkpoints import CheckpointError, list_checkpoints
 from ...policies.policy import LatentTap, Policy, load_policy, run_env_cfg
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import IterationStats, Trainer
-from .source import Change, Status, clamped
+from .source import Change, Status, clamped, training_fields, training_progress
 from .tsne import TsneWorker, vx_label
 
 CHOICES_EVERY_S = 5.0
@@ -207,20 +207,11 @@ class Lab:
         s = self.train_stats
         if self.mode == "play" or s is None:
             src = self.policy.checkpoint if self.policy else "training starts…"
-            return Status(
-                {"mode": self.mode, "robot": self.robot.name, "policy": f"`{src}`"}, 100.0, self.checkpoints()
-            )
-        fields = {
-            "mode": "training",
-            "robot": self.robot.name,
-            "iteration": str(s.iteration),
-            "env steps/s": f"{s.steps_per_s:,.0f}",
-            "mean reward": f"{s.mean_reward:.2f}",
-            "mean episode length": f"{s.mean_episode_length:.0f}",
-        }
-        if s.stage:
-            fields["curriculum stage"] = str(s.stage)
-        return Status(fields, round(100.0 * s.fraction_done, 1), self._choices())
+            fields = {"mode": self.mode, "robot": self.robot.name, "policy": f"`{src}`"}
+            return Status(fields, 100.0, self._choices())
+        status = s.as_status()
+        fields = {"mode": "training", "robot": self.robot.name} | training_fields(status)
+        return Status(fields, training_progress(status), self._choices())
 
     def embedding(self) -> Embedding | None:
         return self.tsne.last

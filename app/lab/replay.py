@@ -14,7 +14,7 @@ import numpy as np
 from ...core.commands import COMMAND_LABELS, COMMANDS, Control, frame_values
 from ...core.frames import Embedding, Frame, LatestFrame
 from ...core.recording import Recording
-from .source import Change, Status, clamped
+from .source import Change, Status, clamped, training_fields, training_progress
 
 
 class ReplaySource:
@@ -90,19 +90,9 @@ class ReplaySource:
             change.reply(ValueError(f"a replay cannot change {change.label!r}"))
 
     def status(self, frame: Frame | None) -> Status:
-        fields = {"mode": "replay", "robot": self.robot.name, "file": f"`{self.recording.path.name}`"}
         s = frame.status if frame is not None else {}
-        if "iteration" in s and np.isfinite(s["iteration"]):
-            fields |= {
-                "iteration": str(int(s["iteration"])),
-                "env steps/s": f"{s.get('steps_per_s', np.nan):,.0f}",
-                "mean reward": f"{s.get('mean_reward', np.nan):.2f}",
-                "mean episode length": f"{s.get('mean_episode_length', np.nan):.0f}",
-            }
-            if s.get("stage", 0) > 0:
-                fields["curriculum stage"] = str(int(s["stage"]))
-        progress = 100.0 * s.get("fraction_done", 1.0) if s else 100.0
-        return Status(fields, round(float(np.nan_to_num(progress, nan=100.0)), 1))
+        fields = {"mode": "replay", "robot": self.robot.name, "file": f"`{self.recording.path.name}`"}
+        return Status(fields | training_fields(s), training_progress(s))
 
     def embedding(self) -> Embedding | None:
         """The last t-SNE snapshot taken at or before the replay's time."""

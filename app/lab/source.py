@@ -89,3 +89,23 @@ def clamped(value: object, low: float, high: float, fallback: float) -> float:
     except (TypeError, ValueError):
         return fallback
     return float(np.clip(v, low, high)) if np.isfinite(v) else fallback
+
+
+def training_fields(status: dict[str, float]) -> dict[str, str]:
+    """The status panel's lines for a training status (a frame's, or the latest iteration's)."""
+    if not np.isfinite(status.get("iteration", np.nan)):
+        return {}
+    out = {
+        "iteration": str(int(status["iteration"])),
+        "env steps/s": f"{status.get('steps_per_s', np.nan):,.0f}",
+        "mean reward": f"{status.get('mean_reward', np.nan):.2f}",
+        "mean episode length": f"{status.get('mean_episode_length', np.nan):.0f}",
+    }
+    if status.get("stage", 0) > 0:
+        out["curriculum stage"] = str(int(status["stage"]))
+    return out
+
+
+def training_progress(status: dict[str, float]) -> float:
+    """[%] of the training budget done, 100 when there is none."""
+    return round(float(np.nan_to_num(100.0 * status.get("fraction_done", 1.0), nan=100.0)), 1)

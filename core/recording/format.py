@@ -26,8 +26,11 @@ class Paths:
     STEP = "/frame/step"
     ITERATION = "/frame/iteration"
     LATENT_NEURONS = "/latent_neurons"
+    REWARDS = "/rewards"
+    STATUS = "/status"
     PER_WORLD = ("qpos", "command", "gait", "velocity", "torques", "contacts", "latents")
     """per-world series: /state/<kind>/w<k> for qpos, /<kind>/w<k> for the rest"""
+    PER_WORLD_HEAD = {kind: "/state/qpos" if kind == "qpos" else f"/{kind}" for kind in PER_WORLD}
 
     @staticmethod
     def world(k: int) -> str:
@@ -37,17 +40,17 @@ class Paths:
     def body(k: int, name: str) -> str:
         return f"/world/w{k}/{name}"
 
-    @staticmethod
-    def series(kind: str, k: int) -> str:
-        return f"/state/qpos/w{k}" if kind == "qpos" else f"/{kind}/w{k}"
+    @classmethod
+    def series(cls, kind: str, k: int) -> str:
+        return f"{cls.PER_WORLD_HEAD[kind]}/w{k}"
 
-    @staticmethod
-    def reward(name: str) -> str:
-        return f"/rewards/{name}"
+    @classmethod
+    def reward(cls, name: str) -> str:
+        return f"{cls.REWARDS}/{name}"
 
-    @staticmethod
-    def status(key: str) -> str:
-        return f"/status/{key}"
+    @classmethod
+    def status(cls, key: str) -> str:
+        return f"{cls.STATUS}/{key}"
 
     @classmethod
     def parse(cls, path: str) -> tuple[str, str] | None:
@@ -57,11 +60,10 @@ class Paths:
         if path == cls.ITERATION:
             return "iteration", ""
         head, _, last = path.rpartition("/")
-        if head == "/state/qpos" and last.startswith("w"):
-            return "qpos", last[1:]
-        if head.lstrip("/") in cls.PER_WORLD and last.startswith("w") and last[1:].isdigit():
-            return head.lstrip("/"), last[1:]
-        if head in ("/rewards", "/status"):
+        for kind, kind_head in cls.PER_WORLD_HEAD.items():
+            if head == kind_head and last.startswith("w") and last[1:].isdigit():
+                return kind, last[1:]
+        if head in (cls.REWARDS, cls.STATUS):
             return head.lstrip("/"), last
         return None
 

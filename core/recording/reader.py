@@ -111,6 +111,8 @@ def read_recording(path: Path) -> Recording:
         v = series.get((kind, key), {}).get(ti)
         return default if v is None else float(v[0])
 
+    shown = np.array(meta.get("worlds", worlds))
+    fallback_gait = _default_gait(gait_names)
     has_lat = all(("latents", str(w)) in series for w in worlds)
     has_gait = all(("gait", str(w)) in series for w in worlds)
     frames = []
@@ -121,13 +123,10 @@ def read_recording(path: Path) -> Recording:
             Frame(
                 t=ti * 1e-9,
                 step=int(scalar("step", "", ti, i)),
-                worlds=np.array(meta.get("worlds", worlds)),
+                worlds=shown,
                 qpos=stack("qpos", ti, 0),
                 command=stack("command", ti, len(COMMAND_LABELS)).astype(np.float32),
-                gait=[
-                    gait_names[int(g)] if 0 <= g < len(gait_names) else _default_gait(gait_names)
-                    for g in gait_idx
-                ],
+                gait=[gait_names[int(g)] if 0 <= g < len(gait_names) else fallback_gait for g in gait_idx],
                 velocity=stack("velocity", ti, 3).astype(np.float32),
                 torques=stack("torques", ti, n_j).astype(np.float32),
                 contacts=np.nan_to_num(stack("contacts", ti, n_f)) > 0.5,
