@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Literal
@@ -108,7 +109,7 @@ class Train(Task):
         finally:
             if recorder is not None:
                 recorder.close()
-        onnx = trainer.export_onnx()
+        onnx = run_dir / "policy.onnx"
         print(f"saved {ckpt} and {onnx}; unstable worlds reset: {trainer.env.unstable_count}")
 
 
@@ -139,6 +140,104 @@ class Eval:
             for k in ("vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"):
                 print(f"{k:>14}: {res[k]:.3f}")
             print(f"{'checkpoint':>14}: {res['checkpoint']}")
+
+
+@dataclass
+class Export:
+    """Re-export a run's checkpoint to ONNX with its deploy contract, or print a file's contract (--show)."""
+
+    run_dir: tyro.conf.Positional[Path | None] = None
+    """the run folder (its latest checkpoint unless --checkpoint)"""
+    out: Path | None = None
+    """default: RUN/policy.onnx"""
+    checkpoint: Path | None = None
+    show: Path | None = None
+    """print the contract of this ONNX file as tables instead"""
+
+    def __call__(self) -> None:
+        from ..deploy.metadata import format_table, read_metadata
+
+        if self.show is not None:
+            print(format_table(read_metadata(self.show)))
+            return
+        if self.run_dir is None:
+            raise ValueError("give a run folder to export, or --show FILE")
+        from ..policies.policy import export_run
+
+        t0 = time.perf_counter()
+        out = export_run(self.run_dir, self.out, self.checkpoint)
+        print(
+            f"wrote {out} ({time.perf_counter() - t0:.1f} s); `leglab export --show {out}` prints its contract"
+        )
+
+
+@dataclass
+class Sim2sim:
+    """Run RUN/policy.onnx in a plain single-world MuJoCo loop from its contract alone; compare with eval."""
+
+    run_dir: tyro.conf.Positional[Path]
+    """a run folder (its policy.onnx) or an .onnx file"""
+    robot: Path | None = None
+    """the model file to run it on (default: the file of the robot the contract names)"""
+    command: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes] = field(default_factory=EvalCommand)
+    """--vx --vy --yaw --period-scale --amplitude-scale --gait"""
+    seconds: float = 20.0
+    num_envs: int = 8
+    """worlds, run one after another in the one MjData"""
+    allow_model_change: bool = False
+    """run on a model whose hash differs from the contract's (with a warning)"""
+    eval: bool = True
+    """also run `leglab eval` under the same command and report eval_vx_error and the difference"""
+    json: bool = False
+    """print one JSON object as the last line"""
+
+    def __call__(self) -> None:
+        from dataclasses import asdict
+
+        from ..deploy.metadata import read_metadata
+        from ..deploy.sim2sim import sim2sim
+        from ..robots import get_robot
+
+        if self.command.terrain not in (None, "flat"):
+            raise ValueError("sim2sim runs on the model file's own ground; --terrain is not supported")
+        onnx = self.run_dir if self.run_dir.suffix == ".onnx" else self.run_dir / "policy.onnx"
+        meta = read_metadata(onnx)
+        mjcf = self.robot
+        if mjcf is None:
+            robot = get_robot(meta["robot"]["name"])
+            mjcf = robot.mjcf if robot.mjcf else robot.xml
+        cmd = {k: v for k, v in asdict(self.command).items() if k not in ("gait", "terrain")}
+        t0 = time.perf_counter()
+        res = sim2sim(
+            onnx,
+            mjcf,
+            cmd,
+            self.command.gait,
+            self.seconds,
+            self.num_envs,
+            allow_model_change=self.allow_model_change,
+        )
+        res["sim2sim_s"] = round(time.perf_counter() - t0, 2)
+        if self.eval and onnx.parent.joinpath("config.json").is_file():
+            from ..policies.evaluate import evaluate
+
+            ckpt = onnx.parent / meta["policy"]["checkpoint"]
+            ev = evaluate(
+                onnx.parent, self.command, self.seconds, 64, checkpoint=ckpt if ckpt.is_file() else None
+            )
+            res["eval_vx_error"] = ev["vx_error"]
+            res["vx_error_diff"] = res["vx_error"] - ev["vx_error"]
+            res["eval_survival"] = ev["survival"]
+        if self.json:
+            print(json.dumps(res))
+        else:
+            for k in ("vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"):
+                print(f"{k:>14}: {res[k]:.3f}")
+            if "eval_vx_error" in res:
+                print(
+                    f"{'eval_vx_error':>14}: {res['eval_vx_error']:.3f} (difference {res['vx_error_diff']:+.3f})"
+                )
+            print(f"{'policy':>14}: {onnx} on {res['model']}")
 
 
 @dataclass
@@ -255,7 +354,6 @@ class Replay:
     port: int = 8080
 
     def __call__(self) -> None:
-        import time
 
         from ..core.recording import read_recording
         from .lab.replay import ReplaySource
@@ -374,6 +472,8 @@ Commands = (
     Annotated[Train, tyro.conf.subcommand("train")]
     | Annotated[Eval, tyro.conf.subcommand("eval")]
     | Annotated[Bench, tyro.conf.subcommand("bench")]
+    | Annotated[Export, tyro.conf.subcommand("export")]
+    | Annotated[Sim2sim, tyro.conf.subcommand("sim2sim")]
     | Annotated[Serve, tyro.conf.subcommand("serve")]
     | Annotated[Play, tyro.conf.subcommand("play")]
     | Annotated[Replay, tyro.conf.subcommand("replay")]

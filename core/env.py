@@ -256,6 +256,10 @@ class VelocityEnv(VecEnv):
     def reset_now(self, ids: np.ndarray) -> TensorDict:
         """Reset worlds `ids` outside a step (a user's Reset, an evaluation's start); return fresh observations."""
         self.reset_worlds(np.asarray(ids, dtype=np.int64))
+        return self.observe_now()
+
+    def observe_now(self) -> TensorDict:
+        """Re-read everything after the state was written from outside (a reset, a test); fresh observations."""
         self._compute_phase()
         self._read_state()
         self._obs = self._observations()

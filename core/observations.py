@@ -21,6 +21,10 @@ class ObsTerm:
     """(N, d) or (N,) of the state, before the scale"""
     scale: float | tuple[float, ...] = 1.0
     """multiplies the term (one factor, or one per column)"""
+    unit: str = "1"
+    """unit of the term before its scale (an export writes it into the deploy contract)"""
+    meaning: str = ""
+    """what a controller outside leglab computes for it (deploy/SCHEMA.md)"""
 
 
 def _col(x: np.ndarray) -> np.ndarray:
@@ -28,22 +32,22 @@ def _col(x: np.ndarray) -> np.ndarray:
 
 
 ACTOR_TERMS: tuple[ObsTerm, ...] = (
-    ObsTerm("base_ang_vel", lambda s: s.base_ang_vel, 0.25),
-    ObsTerm("projected_gravity", lambda s: s.projected_gravity),
-    ObsTerm("velocity_command", lambda s: s.cmd, (2.0, 2.0, 0.25)),
-    ObsTerm("period_scale", lambda s: s.period_scale),
-    ObsTerm("amplitude_scale", lambda s: s.amplitude_scale),
-    ObsTerm("gait", lambda s: s.gait_onehot),
-    ObsTerm("joint_pos", lambda s: s.q - s.q0),
-    ObsTerm("joint_vel", lambda s: s.dq, 0.05),
-    ObsTerm("last_feedback", lambda s: s.feedback),
-    ObsTerm("phase_sin", lambda s: np.sin(2 * np.pi * s.phase)),
-    ObsTerm("phase_cos", lambda s: np.cos(2 * np.pi * s.phase)),
-    ObsTerm("feedforward", lambda s: s.a_ff),
+    ObsTerm("base_ang_vel", lambda s: s.base_ang_vel, 0.25, "rad/s", "trunk angular velocity, sensor 'gyro'"),
+    ObsTerm("projected_gravity", lambda s: s.projected_gravity, 1.0, "1", "unit gravity in the trunk frame"),
+    ObsTerm("velocity_command", lambda s: s.cmd, (2.0, 2.0, 0.25), "m/s, m/s, rad/s", "vx, vy, yaw rate"),
+    ObsTerm("period_scale", lambda s: s.period_scale, 1.0, "1", "gait period command"),
+    ObsTerm("amplitude_scale", lambda s: s.amplitude_scale, 1.0, "1", "feedforward amplitude command"),
+    ObsTerm("gait", lambda s: s.gait_onehot, 1.0, "1", "one-hot over gaits.names"),
+    ObsTerm("joint_pos", lambda s: s.q - s.q0, 1.0, "rad", "q - default_pose, policy joint order"),
+    ObsTerm("joint_vel", lambda s: s.dq, 0.05, "rad/s", "joint velocities, policy joint order"),
+    ObsTerm("last_feedback", lambda s: s.feedback, 1.0, "rad", "the learned part of the last action"),
+    ObsTerm("phase_sin", lambda s: np.sin(2 * np.pi * s.phase), 1.0, "1", "sin(2 pi phase) per leg"),
+    ObsTerm("phase_cos", lambda s: np.cos(2 * np.pi * s.phase), 1.0, "1", "cos(2 pi phase) per leg"),
+    ObsTerm("feedforward", lambda s: s.a_ff, 1.0, "rad", "the gait feedforward a_ff per joint"),
 )
 PRIVILEGED_TERMS: tuple[ObsTerm, ...] = (
-    ObsTerm("base_lin_vel", lambda s: s.base_lin_vel, 2.0),
-    ObsTerm("height", lambda s: s.height - s.base_height),
+    ObsTerm("base_lin_vel", lambda s: s.base_lin_vel, 2.0, "m/s"),
+    ObsTerm("height", lambda s: s.height - s.base_height, 1.0, "m"),
     ObsTerm("foot_contacts", lambda s: s.contacts.astype(np.float32)),
     ObsTerm("friction", lambda s: s.friction),
 )
@@ -81,6 +85,8 @@ class ObsLayout:
                 "start": self.slices[t.name].start,
                 "stop": self.slices[t.name].stop,
                 "scale": t.scale,
+                "unit": t.unit,
+                "meaning": t.meaning,
             }
             for t in self.terms
         ]

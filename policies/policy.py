@@ -79,3 +79,18 @@ def load_policy(run_dir: Path, obs, num_actions: int, checkpoint: Path | None = 
 
 def run_env_cfg(run_dir: Path) -> EnvCfg:
     return EnvCfg.from_dict(load_run_config(Path(run_dir))["env"])
+
+
+def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None = None) -> Path:
+    """Re-export a run's latest checkpoint (or `checkpoint`) with its deploy contract (default RUN/policy.onnx)."""
+    from ..core.env import VelocityEnv
+    from ..deploy.export import export_onnx
+
+    run_dir = Path(run_dir)
+    ckpt = Path(checkpoint) if checkpoint else latest_checkpoint(run_dir)
+    cfg = run_env_cfg(run_dir)
+    cfg.num_envs = 1
+    env = VelocityEnv(cfg)
+    policy = load_policy(run_dir, env.get_observations(), env.num_actions, ckpt)
+    method = load_run_config(run_dir).get("method", "inl")
+    return export_onnx(policy.actor, env, out or run_dir / "policy.onnx", method, ckpt.name, policy.iteration)

@@ -240,7 +240,9 @@ class Trainer:
             pass
         if not self.quiet:
             print()
-        return self.save()
+        ckpt = self.save()
+        self.export_onnx(ckpt)
+        return ckpt
 
     def save(self) -> Path:
         path = self.run_dir / f"model_{self.runner.current_learning_iteration}.pt"
@@ -249,9 +251,15 @@ class Trainer:
             self.runner.logger.writer.flush()
         return path
 
-    def export_onnx(self) -> Path:
-        self.runner.export_policy_to_onnx(str(self.run_dir), "policy.onnx")
-        return self.run_dir / "policy.onnx"
+    def export_onnx(self, checkpoint: Path | None = None) -> Path:
+        """Write RUN/policy.onnx with its deploy contract (deploy/SCHEMA.md); every finished run() does."""
+        from ..deploy.export import export_onnx
+
+        name = checkpoint.name if checkpoint else f"model_{self.runner.current_learning_iteration}.pt"
+        it = self.runner.current_learning_iteration
+        return export_onnx(
+            self.runner.alg.actor, self.env, self.run_dir / "policy.onnx", self.method, name, it
+        )
 
 
 def default_run_dir(robot: str, gait: str, action: str) -> Path:
