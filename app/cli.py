@@ -73,6 +73,11 @@ class Train(Task):
     """continue from the latest checkpoint in the run folder"""
     no_record: bool = False
     """do not write session.rrd"""
+    record_hz: float = 10.0
+    """frames per simulated second recorded of the shown worlds (50 = every env step)"""
+    record_max_gb: float = 2.0
+    """cap on the recording [GB]: it is written in 4 parts of a quarter each, the oldest after the first
+    removed as new ones start"""
 
     def __call__(self) -> None:
         from ..core.recording import fresh_session_path
@@ -97,7 +102,12 @@ class Train(Task):
         trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, method=self.method)
         rrd = None if self.no_record else fresh_session_path(run_dir)
         stream, recorder = record_session(
-            trainer.env, rrd, SHOWN_WORLDS, f"```json\n{trainer.config_text}\n```"
+            trainer.env,
+            rrd,
+            SHOWN_WORLDS,
+            f"```json\n{trainer.config_text}\n```",
+            self.record_hz,
+            self.record_max_gb,
         )
         follow_training(trainer, stream, recorder)
         if trainer.resumed_from:
@@ -310,15 +320,35 @@ class Serve(Task):
     """the runs folder: checkpoints the page can pick come only from here"""
     no_record: bool = False
     """do not write session.rrd"""
+    record_hz: float | None = None
+    """frames per simulated second recorded (default: 10 while training, every step while playing)"""
+    record_max_gb: float = 2.0
+    """cap on the recording [GB], kept in 4 parts (the oldest after the first removed as new ones start)"""
+    view_only: bool = False
+    """every page can watch, none can change commands, checkpoints or the run"""
+    token: str | None = None
+    """pages must type this into their `token` field to change anything (generated when --host is not
+    loopback)"""
 
     def __call__(self) -> None:
+        from .lab.access import Access
         from .lab.serve import serve
 
         if self.shown <= 0:
             raise ValueError(f"--shown must be positive, got {self.shown}")
         cfg = self.env_cfg()
         serve(
-            cfg, self.run_dir, self.host, self.port, self.shown, self.minutes, self.runs, not self.no_record
+            cfg,
+            self.run_dir,
+            self.host,
+            self.port,
+            self.shown,
+            self.minutes,
+            self.runs,
+            not self.no_record,
+            self.record_hz,
+            self.record_max_gb,
+            Access.for_host(self.host, self.view_only, self.token),
         )
 
 
@@ -333,6 +363,9 @@ class Play:
     runs: Path = Path("runs")
     no_record: bool = False
     """do not write session.rrd"""
+    record_max_gb: float = 2.0
+    view_only: bool = False
+    token: str | None = None
 
     def __call__(self) -> None:
         Serve(
@@ -342,6 +375,9 @@ class Play:
             shown=self.shown,
             runs=self.runs,
             no_record=self.no_record,
+            record_max_gb=self.record_max_gb,
+            view_only=self.view_only,
+            token=self.token,
         )()
 
 

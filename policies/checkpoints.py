@@ -59,5 +59,9 @@ def save_atomic(obj: dict, path: Path) -> None:
     """Write to a temporary file and rename, so a kill mid-write never leaves a truncated checkpoint."""
     path = Path(path)
     tmp = path.with_suffix(".pt.tmp")
-    torch.save(obj, tmp)
-    tmp.replace(path)
+    try:
+        torch.save(obj, tmp)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file beside the good ones
+        raise

@@ -46,14 +46,33 @@ def _quiet():
         yield
 
 
+def warn(msg: str) -> None:
+    print(f"warning: {msg}", file=sys.stderr, flush=True)
+
+
 class LeglabRunner(OnPolicyRunner):
-    """OnPolicyRunner with atomic checkpoint writes and weights-only loading."""
+    """OnPolicyRunner with atomic checkpoint writes and weights-only loading.
+
+    A checkpoint that cannot be written (a full disk) is reported and training goes on: the last good
+    checkpoint stays as it was, and `last_saved` names it.
+    """
+
+    last_saved: Path | None = None
+    save_error: OSError | None = None
 
     def save(self, path: str, infos: dict | None = None) -> None:
         d = self.alg.save()
         d["iter"] = self.current_learning_iteration
         d["infos"] = infos
-        save_atomic(d, Path(path))
+        try:
+            save_atomic(d, Path(path))
+        except OSError as e:
+            self.save_error = e
+            last = self.last_saved.name if self.last_saved else "none"
+            warn(f"checkpoint {Path(path).name} not written ({e.strerror or e}); the last good one is {last}")
+            return
+        self.save_error = None
+        self.last_saved = Path(path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
         d = load_checkpoint(Path(path))
@@ -119,6 +138,7 @@ class Trainer:
             self.resumed_from = latest_checkpoint(self.run_dir)
             self.runner.load(str(self.resumed_from))
             self.runner.current_learning_iteration += 1
+            self.runner.last_saved = self.resumed_from
         self.curriculum = None
         curriculum = curriculum or curriculum_for(method)
         if curriculum is not None:
@@ -142,6 +162,14 @@ class Trainer:
 
     def _write_progress(self, s: IterationStats) -> None:
         """One row per iteration in progress.csv: what learning curves are drawn from."""
+        try:
+            self._append_progress(s)
+        except OSError as e:
+            if not getattr(self, "_progress_warned", False):
+                self._progress_warned = True
+                warn(f"progress.csv not written from iteration {s.iteration} on ({e.strerror or e})")
+
+    def _append_progress(self, s: IterationStats) -> None:
         path = self.run_dir / "progress.csv"
         new = not path.exists()
         losses = s.extras.get("loss_dict", {})
@@ -241,14 +269,29 @@ class Trainer:
         if not self.quiet:
             print()
         ckpt = self.save()
-        self.export_onnx(ckpt)
+        try:
+            self.export_onnx(ckpt)
+        except OSError as e:
+            warn(
+                f"policy.onnx not written ({e.strerror or e}); `leglab export {self.run_dir}` writes it later"
+            )
         return ckpt
 
     def save(self) -> Path:
+        """Write a checkpoint now; an OSError names the last good one when it cannot be written."""
         path = self.run_dir / f"model_{self.runner.current_learning_iteration}.pt"
         self.runner.save(str(path))
+        if self.runner.save_error is not None:
+            last = self.runner.last_saved
+            raise OSError(
+                f"checkpoint {path} could not be written ({self.runner.save_error.strerror or self.runner.save_error});"
+                f" the last good checkpoint is {last or 'none'}: free some space and continue with --resume"
+            )
         if self.runner.logger.writer is not None:
-            self.runner.logger.writer.flush()
+            try:
+                self.runner.logger.writer.flush()
+            except OSError as e:
+                warn(f"tensorboard events not flushed ({e.strerror or e})")
         return path
 
     def export_onnx(self, checkpoint: Path | None = None) -> Path:

@@ -31,10 +31,10 @@ def rows_by_entity(path: Path) -> dict[str, int]:
     return rows
 
 
-def test_session_rrd_holds_transforms_per_step_and_scalars(recorded_run):
+def test_session_rrd_holds_transforms_at_10_hz_and_scalars(recorded_run):
     rrd = recorded_run / "session.rrd"
     rows = rows_by_entity(rrd)
-    steps = 3 * 24  # iterations × steps per env
+    steps = len(range(0, 3 * 24, 5))  # iterations × steps per env, one in 5 (10 Hz of sim at dt 0.02 s)
     for body in ("trunk", "FL_calf", "RR_thigh"):
         assert rows[f"/world/w0/{body}"] == steps, body
     assert rows["/world/w15/trunk"] == steps
@@ -77,7 +77,7 @@ def test_quaternions_are_xyzw(recorded_run):
 def test_replay_rebuilds_frames(recorded_run):
     rec = read_recording(recorded_run / "session.rrd")
     frames = rec.frames
-    assert rec.robot.name == "quadruped" and len(frames) == 72
+    assert rec.robot.name == "quadruped" and len(frames) == len(range(0, 72, 5))  # 10 Hz of 72 steps
     assert rec.robot.num_joints == 12 and "<mujoco" in rec.robot.xml  # the model travels with the file
     assert frames[0].qpos.shape == (16, 19) and frames[0].latents is not None
     assert frames[-1].t > frames[0].t
@@ -107,7 +107,7 @@ def test_sigkill_leaves_a_recording_that_replays(tmp_path, sigkill_training):
     rec = read_recording(d / "session.rrd")
     robot, frames = rec.robot.name, rec.frames
     assert robot == "quadruped"
-    assert len(frames) >= 25 * 24 - 200, "frames up to (about) the kill are there"
+    assert len(frames) >= (25 * 24 - 200) / 5, "frames up to (about) the kill are there, at 10 Hz"
 
 
 def test_render_writes_mp4_with_frames_that_change(recorded_run, tmp_path):
@@ -174,7 +174,7 @@ def test_render_still_and_recording(recorded_run, tmp_path):
         )
         == 0
     )
-    assert iio.imread(mp4).shape[0] == 72
+    assert iio.imread(mp4).shape[0] == len(range(0, 72, 5))  # a frame per recorded frame, at 10 fps
 
 
 def test_render_without_checkpoint_is_a_clear_error(tmp_path, capsys):
@@ -253,3 +253,58 @@ def test_a_recording_with_an_unreadable_robot_is_a_clear_error(tmp_path, robot):
     rec.disconnect()
     with pytest.raises(RecordingError, match="odd.rrd"):
         read_recording(path)
+
+
+def _recorded_env(tmp_path, steps: int, **kw):
+    import torch
+
+    from leglab.app.lab.live import record_session
+    from leglab.core.config import EnvCfg
+    from leglab.core.env import VelocityEnv
+
+    env = VelocityEnv(EnvCfg(num_envs=4, seed=2))
+    stream, recorder = record_session(env, tmp_path / "session.rrd", 2, "rate test", **kw)
+    recorder.flush_every = 5
+    every = []
+    stream.add_sink(every.append)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        env.step(torch.from_numpy(rng.normal(size=(4, 12)).astype(np.float32)))
+    recorder.close()
+    return recorder, every
+
+
+def test_the_recording_rate_keeps_frames_at_that_rate_of_sim_time(tmp_path):
+    recorder, every = _recorded_env(tmp_path, 40, rate_hz=12.5)  # dt 0.02 s: one frame in 4
+    rec = read_recording(tmp_path / "session.rrd")
+    assert [f.step for f in rec.frames] == [f.step for f in every[::4]]
+    assert np.allclose(np.diff([f.t for f in rec.frames]), 0.08)
+    with pytest.raises(ValueError, match="rate must be positive"):
+        _recorded_env(tmp_path / "bad", 1, rate_hz=0.0)
+
+
+def test_a_size_cap_rolls_to_numbered_parts_drops_the_middle_ones_and_replay_reads_them_all(tmp_path):
+    from leglab.app.lab.replay import ReplaySource
+    from leglab.core.recording import session_parts
+
+    # each part holds the scene (about 1 MB for 2 quadrupeds), so a 4 MB cap rolls at about every flush
+    recorder, every = _recorded_env(tmp_path, 60, max_gb=0.004)
+    parts = session_parts(tmp_path / "session.rrd")
+    assert len(parts) >= 2 and parts == recorder.parts and parts[1].name.startswith("session_part")
+    assert recorder.thinned >= 1 and len(parts) <= 4
+    assert sum(p.stat().st_size for p in parts) <= 0.004e9 + parts[-1].stat().st_size
+    for p in parts:  # each part is a whole recording on its own
+        assert read_recording(p).robot.name == "quadruped"
+    rec = read_recording(tmp_path / "session.rrd")
+    steps = [f.step for f in rec.frames]
+    assert steps == sorted(steps) and steps[0] == every[0].step and steps[-1] == every[-1].step
+    assert len(steps) < len(every)  # the thinned middle is gone
+    assert "MB in" in recorder.describe() and "older removed" in recorder.describe()
+    source = ReplaySource(rec)
+    assert len(source.frames) == len(rec.frames)
+    # a fresh session moves the old one aside with its parts
+    from leglab.core.recording import fresh_session_path
+
+    fresh_session_path(tmp_path)
+    assert not (tmp_path / "session.rrd").exists()
+    assert len(session_parts(tmp_path / "session.1.rrd")) == len(parts)

@@ -33,17 +33,37 @@ CHOICES_EVERY_S = 5.0
 """how often the checkpoint dropdown's choices are listed again [s]"""
 SHOWN_WORLDS = 16
 """worlds a page shows and a session records, unless told otherwise"""
+TRAIN_RECORD_HZ = 10.0
+"""frames per simulated second a training session records by default (play sessions record every step):
+at every step, 16 worlds took about 31 KB per env step (149 MB for 200 iterations)"""
+RECORD_MAX_GB = 2.0
+"""default cap on one session's recording on disk [GB]"""
 
 
 def record_session(
-    env: VelocityEnv, path: Path | None, num_shown: int, config_text: str
+    env: VelocityEnv,
+    path: Path | None,
+    num_shown: int,
+    config_text: str,
+    rate_hz: float | None = None,
+    max_gb: float | None = None,
 ) -> tuple[FrameStream, Recorder | None]:
-    """A frame stream of the first `num_shown` worlds on `env`, and a recorder of it at `path` (if given)."""
+    """A frame stream of the first `num_shown` worlds on `env`, and a recorder of it at `path` (if given),
+    keeping `rate_hz` frames per simulated second (None: every step) and at most `max_gb` on disk."""
     stream = FrameStream(shown_worlds(num_shown, env.num_envs))
     env.step_listeners.append(stream)
     recorder = None
     if path is not None:
-        recorder = Recorder(path, env.sim.model, env.robot, stream.worlds, env.gait_names, config_text)
+        recorder = Recorder(
+            path,
+            env.sim.model,
+            env.robot,
+            stream.worlds,
+            env.gait_names,
+            config_text,
+            rate_hz=rate_hz,
+            max_bytes=None if max_gb is None else max_gb * 1e9,
+        )
         stream.add_sink(recorder)
     return stream, recorder
 
@@ -81,7 +101,10 @@ class Lab:
         train_iterations: int | None = None,
         ppo: PPOCfg | None = None,
         record: bool = True,
+        record_hz: float | None = None,
+        record_max_gb: float | None = RECORD_MAX_GB,
     ):
+        """`record_hz` None records a training session at TRAIN_RECORD_HZ and a play session at every step."""
         self.runs_root = Path(runs_root).resolve()
         self.runs_root.mkdir(parents=True, exist_ok=True)
         self.queue: queue.Queue[Change] = queue.Queue()
@@ -123,7 +146,11 @@ class Lab:
             stamp = time.strftime("%Y%m%d-%H%M%S")
             rrd = self.runs_root / f"play_{self.run_dir.name}_{stamp}" / "session.rrd" if record else None
             config_text = f"playing `{self.run_dir}`"
-        self.stream, self.recorder = record_session(self.env, rrd, num_shown, config_text)
+        if record_hz is None and self.trainer is not None:
+            record_hz = TRAIN_RECORD_HZ
+        self.stream, self.recorder = record_session(
+            self.env, rrd, num_shown, config_text, record_hz, record_max_gb
+        )
         if self.trainer is not None:
             follow_training(self.trainer, self.stream, self.recorder)
         self.stream.latent_source = lambda: self.latents.latest
@@ -208,10 +235,13 @@ class Lab:
         if self.mode == "play" or s is None:
             src = self.policy.checkpoint if self.policy else "training starts…"
             fields = {"mode": self.mode, "robot": self.robot.name, "policy": f"`{src}`"}
-            return Status(fields, 100.0, self._choices())
+            return Status(fields | self._recording_field(), 100.0, self._choices())
         status = s.as_status()
         fields = {"mode": "training", "robot": self.robot.name} | training_fields(status)
-        return Status(fields, training_progress(status), self._choices())
+        return Status(fields | self._recording_field(), training_progress(status), self._choices())
+
+    def _recording_field(self) -> dict[str, str]:
+        return {"recording": self.recorder.describe()} if self.recorder is not None else {}
 
     def embedding(self) -> Embedding | None:
         return self.tsne.last

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ...core.config import EnvCfg
+from .access import Access
 from .live import Lab
 from .viewer import Viewer, check_port
 
@@ -20,6 +21,9 @@ def serve(
     minutes: float | None,
     runs: Path,
     record: bool = True,
+    record_hz: float | None = None,
+    record_max_gb: float | None = None,
+    access: Access | None = None,
 ) -> None:
     check_port(host, port)  # before minutes of setup, not after
     print("building the simulation…", flush=True)
@@ -30,8 +34,11 @@ def serve(
         num_shown=shown,
         train_minutes=minutes,
         record=record,
+        record_hz=record_hz,
+        record_max_gb=record_max_gb,
     )
-    viewer = Viewer(lab, host=host, port=port)
+    access = access or Access()
+    viewer = Viewer(lab, host=host, port=port, access=access)
     lab.start()
     viewer.start()
     what = (
@@ -40,8 +47,11 @@ def serve(
         else f"training {cfg.robot} {cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
     )
     print(f"leglab lab: {viewer.url}  ({what}; Ctrl-C to stop)", flush=True)
+    if access.banner(host):
+        print(access.banner(host), flush=True)
     if lab.recorder is not None:
-        print(f"recording to {lab.recorder.path}", flush=True)
+        rate = f"{lab.recorder.rate_hz:g} frames/s of sim time" if lab.recorder.rate_hz else "every step"
+        print(f"recording to {lab.recorder.path} ({rate})", flush=True)
 
     def _terminate(signum, frame):
         raise KeyboardInterrupt

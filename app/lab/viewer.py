@@ -13,7 +13,7 @@ import threading
 import time
 import warnings
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import viser
@@ -22,6 +22,7 @@ from mjviser import ViserMujocoScene
 from ...core.commands import Control, commanded_path
 from ...core.env import yaw_of
 from ...core.frames import Frame, Kinematics, display_offsets
+from .access import Access
 from .display import display_model, setup_scene
 from .panels import Plots, StatusPanel, TsnePanel
 from .source import Change, FrameSource, clamped
@@ -76,6 +77,10 @@ class ClientState:
     """the source's values as the last refresh wrote them, per label"""
     fresh: bool = True
     """a page whose panels were never drawn: it gets the last frame's even while the source is idle"""
+    allowed: bool = True
+    """whether this page may change anything (see access.py); the server checks it on every change"""
+    controls: list = field(default_factory=list)
+    """(Control, handle) of the source's controls, to enable them when the page is let in"""
 
     def refresh(self, label: str, value, force: bool = False) -> None:
         """Write `value` to the control only when it moved since the last refresh (or `force`).
@@ -90,9 +95,19 @@ class ClientState:
 
 
 class Viewer:
-    def __init__(self, source: FrameSource, host: str = "127.0.0.1", port: int = 8080, rate: float = 30.0):
+    def __init__(
+        self,
+        source: FrameSource,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        rate: float = 30.0,
+        access: Access | None = None,
+    ):
         check_port(host, port)
         self.source = source
+        self.access = access or Access()
+        self.refused = 0
+        """changes refused because their page had no rights (view-only, or no token yet)"""
         self.rate = rate
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
@@ -131,7 +146,7 @@ class Viewer:
 
     # -- clients -----------------------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
-        st = ClientState(client)
+        st = ClientState(client, allowed=self.access.initially_allowed())
         try:
             self._build_gui(st)
         except Exception:  # a page that leaves while its GUI is built
@@ -150,11 +165,14 @@ class Viewer:
         first, rest = folders[0], [f for f in folders[1:] if f not in ("Training", "t-SNE")]
         for name in (first, *rest, "Training"):
             with gui.add_folder(name):
+                if name == first:
+                    self._add_access_controls(st)
                 if name == "Training":
                     st.status = StatusPanel(gui)
                 for ctl in controls:
                     if ctl.folder == name:
                         h[ctl.label] = self._add_control(st, ctl)
+                        st.controls.append((ctl, h[ctl.label]))
                 if name == first:
                     self._add_view_controls(st)
         st.plots = Plots(gui, self.source.reward_names, self.source.robot)
@@ -162,10 +180,35 @@ class Viewer:
             for ctl in controls:
                 if ctl.folder == "t-SNE":
                     h[ctl.label] = self._add_control(st, ctl)
+                    st.controls.append((ctl, h[ctl.label]))
             self.tsne.build(gui)
+
+    def _add_access_controls(self, st: ClientState) -> None:
+        """A `token` field when changes need one; a line saying so when the lab is view-only."""
+        gui = st.client.gui
+        if self.access.view_only:
+            gui.add_text("access", "view only", disabled=True)
+        elif self.access.token is not None:
+            box = gui.add_text("token", "")
+
+            @box.on_update
+            def _(event) -> None:
+                if event.client is None or st.allowed:
+                    return
+                if self.access.accepts(box.value):
+                    st.allowed = True
+                    for ctl, handle in st.controls:
+                        handle.disabled = ctl.disabled
+                    st.client.add_notification(
+                        "token accepted", "this page may now change the lab", color="green"
+                    )
+                else:
+                    st.client.add_notification("wrong token", "this page can watch only", color="red")
 
     def _add_control(self, st: ClientState, ctl: Control):
         gui = st.client.gui
+        if not st.allowed and ctl.kind != "scope":
+            ctl = replace(ctl, disabled=True)  # greyed until the page is let in; the server checks anyway
         if ctl.kind == "slider":
             handle = gui.add_slider(
                 ctl.label, ctl.low, ctl.high, ctl.step, float(ctl.default), disabled=ctl.disabled
@@ -202,6 +245,11 @@ class Viewer:
         return handle
 
     def _send(self, st: ClientState, ctl: Control, value) -> None:
+        if not st.allowed:
+            self.refused += 1
+            why = "this lab is view only" if self.access.view_only else "type the lab's token first"
+            st.client.add_notification(f"{ctl.label} refused", why, color="red", auto_close_seconds=5)
+            return
         worlds = None if st.all_worlds else np.array([int(self.source.worlds[st.world])])
 
         def reply(applied) -> None:

@@ -8,11 +8,14 @@ What a recording holds, by entity path (`Paths` names each once; the writer and 
   contacts, latents, reward terms, the frame's step and iteration, and the training status;
 - events: t-SNE snapshots (`Points2D` with labels) on `sim_time`, training metrics on `iteration`.
 
+A training session records at `TRAIN_RECORD_HZ` frames per simulated second by default (play and replay
+sessions at every step), and a size cap writes it in parts (`session_part2.rrd`, …; see `Recorder`).
+
 Per-frame series are buffered and sent with `send_columns` about once a second (an `rr.log` call costs
 about 64 µs).
 """
 
-from .format import APP_ID, FORMAT_VERSION, Paths, RecordingError
+from .format import APP_ID, FORMAT_VERSION, Paths, RecordingError, part_path, session_parts
 from .reader import Recording, read_recording
 from .writer import Recorder, fresh_session_path
 
@@ -24,5 +27,7 @@ __all__ = [
     "Recording",
     "RecordingError",
     "fresh_session_path",
+    "part_path",
+    "session_parts",
     "read_recording",
 ]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 APP_ID = "leglab"
@@ -66,6 +68,22 @@ class Paths:
         if head in (cls.REWARDS, cls.STATUS):
             return head.lstrip("/"), last
         return None
+
+
+def part_path(first: Path, n: int) -> Path:
+    """Part `n` (2, 3, …) of the session whose first file is `first`: session.rrd → session_part2.rrd."""
+    return first.with_name(f"{first.stem}_part{n}{first.suffix}")
+
+
+def session_parts(first: Path) -> list[Path]:
+    """`first` and its parts that exist, in order (a size-capped session is written in parts)."""
+    first = Path(first)
+    found = []
+    for p in first.parent.glob(f"{first.stem}_part*{first.suffix}"):
+        n = p.stem.rpartition("_part")[2]
+        if n.isdigit():
+            found.append((int(n), p))
+    return [first] + [p for _, p in sorted(found)]
 
 
 def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:

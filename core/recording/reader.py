@@ -11,7 +11,7 @@ import numpy as np
 from ...robots import RobotCfg, get_robot
 from ..commands import COMMAND_LABELS
 from ..frames import Embedding, Frame
-from .format import Paths, RecordingError
+from .format import Paths, RecordingError, session_parts
 
 
 @dataclass
@@ -49,7 +49,8 @@ def _robot_from(text: str) -> RobotCfg:
 
 
 def read_recording(path: Path) -> Recording:
-    """Everything a session recorded; a truncated file gives what it holds."""
+    """Everything a session recorded, across its parts (session_part2.rrd, …); a truncated file gives what
+    it holds."""
     from rerun.chunk import RrdReader
 
     from ..gaits import gait_names_for
@@ -57,10 +58,12 @@ def read_recording(path: Path) -> Recording:
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"{path}: no such recording")
-    try:
-        chunks = list(RrdReader(path).stream())
-    except Exception as e:
-        raise RecordingError(f"{path} is not a readable rerun recording ({e})") from None
+    chunks = []
+    for part in session_parts(path):
+        try:
+            chunks += list(RrdReader(part).stream())
+        except Exception as e:
+            raise RecordingError(f"{part} is not a readable rerun recording ({e})") from None
     robot, meta, config = None, {}, ""
     series: dict[tuple[str, str], dict[int, np.ndarray]] = {}
     tsne: list[tuple[float, Embedding]] = []

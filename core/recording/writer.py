@@ -16,12 +16,14 @@ import rerun.blueprint as rrb
 from ...robots import RobotCfg
 from ..commands import COMMAND_LABELS
 from ..frames import Embedding, Frame, Kinematics, display_offsets
-from .format import APP_ID, FORMAT_VERSION, Paths, wxyz_to_xyzw
+from .format import APP_ID, FORMAT_VERSION, Paths, part_path, session_parts, wxyz_to_xyzw
 
 MIN_FREE_BYTES = 64 * 1024 * 1024
 """below this much free disk the recorder stops, with one warning, and the session goes on"""
 PALETTE = np.array([[230, 25, 75], [60, 180, 75], [67, 99, 216], [245, 130, 49], [145, 30, 180]])
 NUM_LATENT_PLOTTED = 6
+PARTS = 4
+"""a size cap is kept in this many files: a full one starts the next, and the oldest but the first go"""
 
 
 def body_meshes(model: mujoco.MjModel) -> dict[int, object]:
@@ -56,7 +58,13 @@ def blueprint() -> rrb.Blueprint:
 
 
 class Recorder:
-    """A frame sink writing one `.rrd`; call `close()` at the end (a kill still leaves what was flushed)."""
+    """A frame sink writing one session; call `close()` at the end (a kill still leaves what was flushed).
+
+    `rate_hz` keeps at most that many frames per simulated second (None: every step). `max_bytes` bounds
+    the session on disk: it is written in parts of `max_bytes / PARTS` (`session.rrd`, `session_part2.rrd`,
+    …, each a whole recording that rerun opens alone), and when the parts pass `max_bytes` the oldest ones
+    after the first are deleted (the session's start and its latest frames stay; `thinned` counts them).
+    """
 
     def __init__(
         self,
@@ -67,34 +75,84 @@ class Recorder:
         gait_names: tuple[str, ...],
         config_text: str = "",
         flush_every: int = 100,
+        rate_hz: float | None = None,
+        max_bytes: float | None = None,
     ):
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if rate_hz is not None and not rate_hz > 0:
+            raise ValueError(f"the recording rate must be positive [Hz], got {rate_hz}")
+        if max_bytes is not None and not max_bytes > 0:
+            raise ValueError(f"the recording size cap must be positive, got {max_bytes} bytes")
+        self.first = Path(path)
+        self.first.parent.mkdir(parents=True, exist_ok=True)
         self.model = model
+        self.robot = robot
+        self.worlds = np.asarray(worlds)
+        self.config_text = config_text
         self.gait_names = tuple(gait_names)
         self.names = [
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)
         ]
-        self.rec = rr.RecordingStream(APP_ID)
-        self.rec.save(str(self.path), default_blueprint=blueprint())
         self.kin = Kinematics(model)  # body transforms relative to each world's grid cell
         self.flush_every = flush_every
+        self.rate_hz = rate_hz
+        self.max_bytes = max_bytes
+        self._next_t = -np.inf
         self.buf: list[Frame] = []
         self.lock = threading.Lock()
         self.enabled = True
         self.frames = 0
+        self.parts: list[Path] = []
+        self.thinned = 0
+        """parts deleted to keep the session under `max_bytes`"""
+        self._open(self.first)
+
+    @property
+    def path(self) -> Path:
+        """the part being written now"""
+        return self.parts[-1]
+
+    def size_bytes(self) -> int:
+        return sum(p.stat().st_size for p in self.parts if p.exists())
+
+    def describe(self) -> str:
+        """The status panel's line: size, files, and what was thinned or stopped."""
+        mb = self.size_bytes() / 1e6
+        text = f"{mb:,.1f} MB" + (f" in {len(self.parts)} files" if len(self.parts) > 1 else "")
+        if self.thinned:
+            text += f" ({self.thinned} older removed)"
+        return text if self.enabled else text + ", stopped"
+
+    def _open(self, path: Path) -> None:
+        self.rec = rr.RecordingStream(APP_ID)
+        self.rec.save(str(path), default_blueprint=blueprint())
+        self.parts.append(path)
+        self._log_static()
+
+    def _roll(self) -> None:
+        """Start the next part; drop the oldest parts but the first while the session is over its cap."""
+        self.rec.flush()
+        self.rec.disconnect()
+        n = int(self.path.stem.rpartition("_part")[2]) + 1 if len(self.parts) > 1 else 2
+        self._open(part_path(self.first, n))
+        while len(self.parts) > 2 and self.size_bytes() > self.max_bytes:
+            self.parts.pop(1).unlink(missing_ok=True)
+            self.thinned += 1
+
+    def _log_static(self) -> None:
         log = self.rec.log
         log(
             Paths.CONFIG,
-            rr.TextDocument(config_text or "(no config)", media_type=rr.MediaType.MARKDOWN),
+            rr.TextDocument(self.config_text or "(no config)", media_type=rr.MediaType.MARKDOWN),
             static=True,
         )
-        log(Paths.ROBOT, rr.TextDocument(json.dumps(robot.to_dict(), default=str)), static=True)
+        log(Paths.ROBOT, rr.TextDocument(json.dumps(self.robot.to_dict(), default=str)), static=True)
         meta = {
             "version": FORMAT_VERSION,
-            "worlds": [int(w) for w in worlds],
+            "worlds": [int(w) for w in self.worlds],
             "gaits": list(self.gait_names),
             "commands": list(COMMAND_LABELS),
+            "part": len(self.parts),
+            "rate_hz": self.rate_hz,
         }
         log(Paths.META, rr.TextDocument(json.dumps(meta)), static=True)
         log(
@@ -102,9 +160,9 @@ class Recorder:
             rr.Boxes3D(centers=[[0, 0, -0.005]], half_sizes=[[10, 10, 0.005]], colors=[[80, 90, 105]]),
             static=True,
         )
-        meshes = body_meshes(model)
-        offsets = display_offsets(len(worlds))
-        for k in range(len(worlds)):
+        meshes = body_meshes(self.model)
+        offsets = display_offsets(len(self.worlds))
+        for k in range(len(self.worlds)):
             # each world drawn at its own grid cell, as in the browser lab; body transforms are relative to it
             log(Paths.world(k), rr.Transform3D(translation=offsets[k]), static=True)
             for b, mesh in meshes.items():
@@ -123,6 +181,10 @@ class Recorder:
     def __call__(self, frame: Frame) -> None:
         if not self.enabled:
             return
+        if self.rate_hz is not None:
+            if frame.t < self._next_t - 1e-9:
+                return
+            self._next_t = frame.t + 1.0 / self.rate_hz
         with self.lock:
             self.buf.append(frame)
             if len(self.buf) >= self.flush_every:
@@ -159,6 +221,9 @@ class Recorder:
                 stacklevel=2,
             )
             return
+        # a full part gives way to the next before these frames, so no part is ever left without frames
+        if self.max_bytes is not None and self.path.stat().st_size >= self.max_bytes / PARTS:
+            self._roll()
         idx = [rr.TimeColumn("sim_time", duration=np.array([f.t for f in frames]))]
         its = [f.iteration for f in frames]
         if all(i is not None for i in its):
@@ -217,11 +282,15 @@ class Recorder:
 
 
 def fresh_session_path(run_dir: Path) -> Path:
-    """`run_dir/session.rrd`, after moving an earlier one aside to session.<n>.rrd (a resumed run keeps it)."""
+    """`run_dir/session.rrd`, after moving an earlier one (and its parts) aside to session.<n>.rrd (a resumed
+    run keeps it)."""
     rrd = Path(run_dir) / "session.rrd"
     if rrd.exists():
         n = 1
         while (rrd.parent / f"session.{n}.rrd").exists():
             n += 1
-        rrd.rename(rrd.parent / f"session.{n}.rrd")
+        moved = rrd.parent / f"session.{n}.rrd"
+        for p in session_parts(rrd)[1:]:
+            p.rename(part_path(moved, int(p.stem.rpartition("_part")[2])))
+        rrd.rename(moved)
     return rrd
