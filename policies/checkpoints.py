@@ -62,6 +62,8 @@ def save_atomic(obj: dict, path: Path) -> None:
     try:
         torch.save(obj, tmp)
         tmp.replace(path)
-    except BaseException:
+    except BaseException as e:
         tmp.unlink(missing_ok=True)  # a full disk leaves no half-written file beside the good ones
+        if isinstance(e, RuntimeError):  # torch's zip writer reports a failed write so
+            raise OSError(f"{path.name}: {e}") from e
         raise

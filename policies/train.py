@@ -35,6 +35,23 @@ class _BudgetReached(Exception):
 # the lab trains in a thread while commands run in the main one.
 rsl_logger.print = lambda *args, **kwargs: None
 _QUIET = threading.Lock()
+_excepthook = threading.excepthook
+
+
+def _quiet_tensorboard_thread(args) -> None:
+    """tensorboard's writer thread dies on a full disk with a traceback; say it in one line instead (the
+    training thread then stops logging to it, see `_hook_logger`)."""
+    tb, files = args.exc_traceback, []
+    while tb is not None:
+        files.append(tb.tb_frame.f_code.co_filename)
+        tb = tb.tb_next
+    if issubclass(args.exc_type, OSError) and any("tensorboard" in f for f in files):
+        print(f"warning: tensorboard events not written ({args.exc_value})", file=sys.stderr, flush=True)
+        return
+    _excepthook(args)
+
+
+threading.excepthook = _quiet_tensorboard_thread
 
 
 @contextlib.contextmanager
@@ -44,6 +61,13 @@ def _quiet():
     stream as sys.stdout, so the swaps take turns."""
     with _QUIET, contextlib.redirect_stdout(io.StringIO()):
         yield
+
+
+class _NullWriter:
+    """Stands in for a tensorboard writer that failed: every call does nothing."""
+
+    def __getattr__(self, name):
+        return lambda *args, **kwargs: None
 
 
 def warn(msg: str) -> None:
@@ -189,14 +213,14 @@ class Trainer:
         original = logger.log
 
         def log(it, start_it, total_it, collect_time, learn_time, **kw):
-            original(
-                it=it,
-                start_it=start_it,
-                total_it=total_it,
-                collect_time=collect_time,
-                learn_time=learn_time,
-                **kw,
-            )
+            args = dict(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time)
+            try:
+                original(learn_time=learn_time, **args, **kw)
+            except OSError as e:  # tensorboard on a full disk: training goes on without it
+                warn(f"tensorboard logging stopped ({e.strerror or e}); training goes on")
+                # not None: rsl_rl only saves checkpoints while it has a writer
+                logger.writer = _NullWriter()
+                original(learn_time=learn_time, **args, **kw)
             self._after_iteration(it, collect_time + learn_time, logger, kw.get("loss_dict") or {})
 
         logger.log = log

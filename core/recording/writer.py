@@ -106,6 +106,12 @@ class Recorder:
         """parts deleted to keep the session under `max_bytes`"""
         self._open(self.first)
 
+    def _stop(self, why: str) -> None:
+        """Stop recording for good, with one warning; the session goes on without it."""
+        if self.enabled:
+            self.enabled = False
+            warnings.warn(f"recording to {self.path} stopped: {why}; the session goes on", stacklevel=3)
+
     @property
     def path(self) -> Path:
         """the part being written now"""
@@ -188,38 +194,49 @@ class Recorder:
         with self.lock:
             self.buf.append(frame)
             if len(self.buf) >= self.flush_every:
-                self._flush()
+                self._guarded(self._flush)
+
+    def _guarded(self, fn) -> None:
+        """Run a write; a failing one (a full disk, a dead writer thread) stops the recording, not the session."""
+        try:
+            fn()
+        except Exception as e:
+            self._stop(f"{type(e).__name__}: {e}")
 
     def log_iteration(self, iteration: int, metrics: dict[str, float]) -> None:
         if not self.enabled:
             return
-        with self.lock:
+
+        def write() -> None:
             self.rec.set_time("iteration", sequence=iteration)
             for k, v in metrics.items():
                 if np.isfinite(v):
                     self.rec.log(f"{Paths.TRAIN}/{k}", rr.Scalars(float(v)))
             self.rec.reset_time()
 
+        with self.lock:
+            self._guarded(write)
+
     def log_tsne(self, sim_time: float, emb: Embedding) -> None:
         if not self.enabled:
             return
-        with self.lock:
+
+        def write() -> None:
             self.rec.set_time("sim_time", duration=sim_time)
             classes = sorted(set(emb.labels))
             colors = PALETTE[[classes.index(lab) % len(PALETTE) for lab in emb.labels]]
             self.rec.log(Paths.TSNE, rr.Points2D(emb.points, labels=emb.labels, colors=colors))
             self.rec.reset_time()
 
+        with self.lock:
+            self._guarded(write)
+
     def _flush(self) -> None:
         frames, self.buf = self.buf, []
         if not frames:
             return
         if shutil.disk_usage(self.path.parent).free < MIN_FREE_BYTES:
-            self.enabled = False
-            warnings.warn(
-                f"recording to {self.path} stopped: the disk is nearly full; the session goes on",
-                stacklevel=2,
-            )
+            self._stop("the disk is nearly full")
             return
         # a full part gives way to the next before these frames, so no part is ever left without frames
         if self.max_bytes is not None and self.path.stat().st_size >= self.max_bytes / PARTS:
@@ -269,16 +286,22 @@ class Recorder:
         """Write what is buffered now (a reader then sees every frame so far)."""
         with self.lock:
             if self.enabled:
-                self._flush()
-            self.rec.flush()
+                self._guarded(self._flush)
+            if self.enabled:
+                self._guarded(self.rec.flush)
 
     def close(self) -> None:
         with self.lock:
             if self.enabled:
-                self._flush()
+                self._guarded(self._flush)
+            was = self.enabled
             self.enabled = False
-            self.rec.flush()
-            self.rec.disconnect()
+            try:
+                self.rec.flush()
+                self.rec.disconnect()
+            except Exception as e:
+                if was:
+                    warnings.warn(f"recording to {self.path} could not be finished: {e}", stacklevel=2)
 
 
 def fresh_session_path(run_dir: Path) -> Path:
