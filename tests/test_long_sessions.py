@@ -6,7 +6,9 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+import torch
 
 from leglab.policies.checkpoints import load_checkpoint
 
@@ -77,3 +79,169 @@ def test_a_full_disk_stops_the_recorder_keeps_the_last_good_checkpoint_and_resum
     assert r.returncode == 0, r.stderr
     assert f"resuming from {run / f'model_{last}.pt'}" in r.stdout
     assert (run / f"model_{last + 3}.pt").exists()
+
+
+@pytest.fixture
+def lab_on_a_port(tmp_path):
+    """A small training lab and its viewer; `make(access)` starts them, stopped at the end."""
+    from leglab.app.lab.live import Lab
+    from leglab.app.lab.viewer import Viewer, free_port
+    from leglab.core.config import EnvCfg
+    from leglab.policies.ppo_cfg import PPOCfg
+
+    made = []
+
+    def make(access=None):
+        lab = Lab(
+            tmp_path / "runs",
+            train_cfg=EnvCfg(num_envs=8),
+            num_shown=2,
+            ppo=PPOCfg(num_steps_per_env=8),
+            record=False,
+        )
+        viewer = Viewer(lab, port=free_port(), access=access)
+        lab.start()
+        viewer.start()
+        made.append((lab, viewer))
+        return lab, viewer
+
+    yield make
+    for lab, viewer in made:
+        lab.shutdown()
+        viewer.stop()
+
+
+def files_outside(root: Path, runs: Path) -> dict[Path, float]:
+    return {p: p.stat().st_mtime for p in root.rglob("*") if p.is_file() and runs not in p.parents}
+
+
+def test_a_hostile_page_changes_nothing_it_should_not_and_other_pages_keep_streaming(
+    lab_on_a_port, tmp_path, capsys
+):
+    import msgspec
+
+    from leglab.app.bench.client import PageClient
+
+    lab, viewer = lab_on_a_port()
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    torch.save(lab.trainer.runner.alg.save() | {"iter": 0}, outside / "model_0.pt")  # a real checkpoint
+    (outside / "config.json").write_text((lab.run_dir / "config.json").read_text())
+    before = files_outside(tmp_path, lab.runs_root)
+    good, bad = PageClient(viewer.url), PageClient(viewer.url)
+    for c in (good, bad):
+        c.wait_for("checkpoint")
+    values = [
+        ("vx", "abc"),
+        ("vx", float("nan")),
+        ("vx", float("inf")),
+        ("vx", -1e308),
+        ("vx", [1, 2]),
+        ("vx", {"a": 1}),
+        ("vx", "9" * 100_000),
+        ("vy", None),
+        ("yaw rate", True),
+        ("period", -5.0),
+        ("amplitude", 1e9),
+        ("speed", -1e9),
+        ("speed", float("nan")),
+        ("world", 10**12),
+        ("world", -3),
+        ("gait", "moonwalk"),
+        ("gait", 7),
+        ("gait", "x" * 1_000_000),
+        ("checkpoint", "../outside/model_0.pt"),
+        ("checkpoint", str(outside / "model_0.pt")),
+        ("checkpoint", "/etc/passwd"),
+        ("checkpoint", "a/" * 50_000),
+        ("checkpoint", "\0"),
+        ("t-SNE every [s]", 1e12),
+    ]
+    for label, value in values:
+        bad.set_value(label, value)
+    uuid = bad.controls["vx"]
+    crafted = [
+        {"type": "GuiUpdateMessage", "uuid": "no-such-control", "updates": {"value": 1.0}},
+        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"disabled": False, "value": 0.33}},
+        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"no_such_prop": 1}},
+    ]
+    for m in crafted:
+        bad.send(m)
+    flood = 3000
+    for i in range(flood):  # a flood: the queue is bounded, the rest is refused
+        bad.set_value("vx", 0.1 if i % 2 else -0.1)
+    protocol = [
+        msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid}),  # no updates
+        b"\x00\xffnot msgpack",
+        msgspec.msgpack.encode([1, 2, 3]),
+        msgspec.msgpack.encode({"type": "Nope"}),
+    ]
+    for raw in protocol:  # the last kinds end this page's connection; the server goes on
+        try:
+            bad.send(raw)
+        except Exception:
+            break
+    time.sleep(3.0)
+    frames = good.frames
+    time.sleep(2.0)
+    assert good.frames > frames, "the other page still streams"
+    assert lab.thread.is_alive() and viewer.thread.is_alive() and lab.mode == "train" and lab.policy is None
+    cmd = lab.env.command
+    assert np.all(np.isfinite(cmd.values)) and np.all(np.abs(cmd.cmd[:, 0]) <= 1.0)
+    assert 0.1 <= lab.speed <= 4.0 and 0.0 <= lab.tsne_every <= 60.0
+    assert files_outside(tmp_path, lab.runs_root) == before, "nothing outside the runs folder was written"
+    refused = [c for c in lab.applied if isinstance(getattr(c, "result", None), Exception)]
+    third = PageClient(viewer.url)  # and a new page still gets its controls
+    third.wait_for("vx")
+    with capsys.disabled():
+        print(
+            f"\nhostile page: {len(values)} bad values, {len(crafted)} crafted updates, {flood} flood updates "
+            f"({lab.refused_full} refused: queue full), {len(protocol)} protocol-level messages; "
+            f"{len(lab.applied)} reached the sim thread ({len(refused)} refused there, the rest clamped)"
+        )
+    for c in (good, bad, third):
+        c.close()
+
+
+def test_a_view_only_lab_and_a_token_refuse_a_crafted_change_on_the_server(lab_on_a_port):
+    from leglab.app.bench.client import PageClient
+    from leglab.app.lab.access import Access
+
+    for access in (Access(view_only=True), Access(token="sesame")):
+        lab, viewer = lab_on_a_port(access)
+        page = PageClient(viewer.url)
+        page.wait_for("vx")
+        n = len(lab.applied)
+        for label, value in (("vx", 0.77), ("save checkpoint", True), ("Reset", True), ("gait", "pace")):
+            page.set_value(label, value)
+        time.sleep(1.5)
+        assert viewer.refused == 4 and len(lab.applied) == n, "nothing reached the sim"
+        assert abs(float(lab.env.command.cmd[0, 0]) - 0.77) > 1e-6
+        if access.token:
+            page.set_value("token", "wrong")
+            page.set_value("vx", 0.55)
+            time.sleep(1.0)
+            assert viewer.refused == 5
+            page.set_value("token", "sesame")
+            time.sleep(0.5)
+            page.set_value("vx", 0.66)
+            deadline = time.time() + 10
+            while abs(float(lab.env.command.cmd[0, 0]) - 0.66) > 1e-6:
+                assert time.time() < deadline, "the page with the token could not steer"
+                time.sleep(0.05)
+        page.close()
+
+
+def test_serving_beyond_loopback_makes_a_token():
+    from leglab.app.lab.access import Access, is_loopback
+
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and not is_loopback("0.0.0.0")
+    assert Access.for_host("127.0.0.1").initially_allowed()
+    wide = Access.for_host("0.0.0.0")
+    assert wide.token and len(wide.token) >= 12 and not wide.initially_allowed()
+    assert "warning" in wide.banner("0.0.0.0") and wide.token in wide.banner("0.0.0.0")
+    assert Access.for_host("0.0.0.0", token="mine").token == "mine"
+    assert Access.for_host("0.0.0.0", view_only=True).token is None
+    assert not wide.accepts(wide.token + "x") and wide.accepts(wide.token) and not wide.accepts(None)
+    with pytest.raises(ValueError, match="--token"):
+        Access.for_host("0.0.0.0", token=" ")

@@ -123,48 +123,17 @@ def run_bench(
     return res
 
 
-class HeadlessClient:
-    """A websocket client that speaks viser's handshake and drains every message, as a page would."""
-
-    def __init__(self, url: str):
-        import threading
-
-        import viser
-        from websockets.sync.client import connect
-
-        self.ws = connect(
-            url.replace("http://", "ws://"),
-            subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None,
-            compression=None,
-        )
-        self.bytes = 0
-        self.messages = 0
-        self._thread = threading.Thread(target=self._drain, daemon=True)
-        self._thread.start()
-
-    def _drain(self) -> None:
-        try:
-            for msg in self.ws:
-                self.messages += 1
-                self.bytes += len(msg)
-        except Exception:
-            pass
-
-    def close(self) -> None:
-        self.ws.close()
-
-
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[float, dict]:
     """train_sps with the browser lab streaming `shown` worlds at 30 Hz to one connected headless client."""
     from ..lab.live import Lab
     from ..lab.viewer import Viewer, free_port
+    from .client import PageClient
 
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
         viewer.start()
-        client = HeadlessClient(viewer.url)
+        client = PageClient(viewer.url, decode=False)  # registers as a page, so the viewer streams to it
         try:
             time.sleep(1.0)
             lab.trainer.quiet = True

@@ -36,6 +36,8 @@ SHOWN_WORLDS = 16
 TRAIN_RECORD_HZ = 10.0
 """frames per simulated second a training session records by default (play sessions record every step):
 at every step, 16 worlds took about 31 KB per env step (149 MB for 200 iterations)"""
+MAX_QUEUED = 256
+"""changes waiting for the sim thread at most; a page flooding it is refused beyond this"""
 RECORD_MAX_GB = 2.0
 """default cap on one session's recording on disk [GB]"""
 
@@ -107,7 +109,9 @@ class Lab:
         """`record_hz` None records a training session at TRAIN_RECORD_HZ and a play session at every step."""
         self.runs_root = Path(runs_root).resolve()
         self.runs_root.mkdir(parents=True, exist_ok=True)
-        self.queue: queue.Queue[Change] = queue.Queue()
+        self.queue: queue.Queue[Change] = queue.Queue(maxsize=MAX_QUEUED)
+        self.refused_full = 0
+        """changes refused because the queue was full (a flood)"""
         self.paused = threading.Event()
         self.step_once = threading.Event()
         self.stop = threading.Event()
@@ -228,7 +232,12 @@ class Lab:
         elif label == "checkpoint" and change.value == "(none)":
             return
         else:
-            self.queue.put(change)
+            try:
+                self.queue.put_nowait(change)
+            except queue.Full:
+                self.refused_full += 1
+                if change.reply:
+                    change.reply(RuntimeError("too many changes are waiting; this one was dropped"))
 
     def status(self, frame: Frame | None) -> Status:
         s = self.train_stats
@@ -333,7 +342,7 @@ class Lab:
                 result = self._apply(ch)
             except Exception as e:
                 result = e
-            ch.applied_at = time.perf_counter()
+            ch.applied_at, ch.result = time.perf_counter(), result
             self.applied.append(ch)
             del self.applied[:-1000]
             if ch.reply is not None:

@@ -35,6 +35,8 @@ class Change:
     queued_at: float = field(default_factory=time.perf_counter)
     applied_at: float | None = None
     """perf_counter when the source applied (or refused) it; None until then"""
+    result: object = None
+    """what applying it gave: the value written (clamped), or the exception that refused it"""
 
 
 @dataclass

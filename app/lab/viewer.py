@@ -81,6 +81,14 @@ class ClientState:
     """whether this page may change anything (see access.py); the server checks it on every change"""
     controls: list = field(default_factory=list)
     """(Control, handle) of the source's controls, to enable them when the page is let in"""
+    last_refusal_notice: float = 0.0
+
+    def notify_refusal(self, title: str, body: str) -> None:
+        """A red notification, at most two a second: a page that floods refusals gets no flood back."""
+        now = time.perf_counter()
+        if now - self.last_refusal_notice > 0.5:
+            self.last_refusal_notice = now
+            self.client.add_notification(title, body, color="red", auto_close_seconds=5)
 
     def refresh(self, label: str, value, force: bool = False) -> None:
         """Write `value` to the control only when it moved since the last refresh (or `force`).
@@ -248,15 +256,13 @@ class Viewer:
         if not st.allowed:
             self.refused += 1
             why = "this lab is view only" if self.access.view_only else "type the lab's token first"
-            st.client.add_notification(f"{ctl.label} refused", why, color="red", auto_close_seconds=5)
+            st.notify_refusal(f"{ctl.label} refused", why)
             return
         worlds = None if st.all_worlds else np.array([int(self.source.worlds[st.world])])
 
         def reply(applied) -> None:
             if isinstance(applied, Exception):
-                st.client.add_notification(
-                    f"{ctl.label} refused", str(applied), color="red", auto_close_seconds=5
-                )
+                st.notify_refusal(f"{ctl.label} refused", str(applied)[:300])
             elif ctl.folder == "Training":  # saving or switching a policy says what it did
                 st.client.add_notification(ctl.label, str(applied), color="green", auto_close_seconds=5)
 
