@@ -1,5 +1,6 @@
 """Long and shared sessions: a full disk, a hostile page, view-only and token access, memory over time."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -245,3 +246,104 @@ def test_serving_beyond_loopback_makes_a_token():
     assert not wide.accepts(wide.token + "x") and wide.accepts(wide.token) and not wide.accepts(None)
     with pytest.raises(ValueError, match="--token"):
         Access.for_host("0.0.0.0", token=" ")
+
+
+CHURN = """
+import sys, time
+from leglab.app.bench.client import PageClient
+while True:
+    c = PageClient(sys.argv[1], decode=False)
+    time.sleep(0.6)
+    c.close()
+    print(1, flush=True)
+    time.sleep(0.4)
+"""
+
+
+def rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+@pytest.mark.slow
+def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_path, capsys):
+    """A training lab and a playing lab in one process, pages connecting and leaving every second, saves and
+    checkpoint switches every few; resident memory after warm-up must stay within a bound.
+
+    The suite runs a short form; LEGLAB_SOAK_ITERATIONS=1000 runs the long one (the closing note's figure).
+    """
+    import threading
+
+    from leglab.app.lab.live import Lab
+    from leglab.app.lab.source import Change
+    from leglab.app.lab.viewer import Viewer, free_port
+    from leglab.core.config import EnvCfg
+    from leglab.policies.ppo_cfg import PPOCfg
+
+    iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "150"))
+    runs = tmp_path / "runs"
+    ppo = PPOCfg(num_steps_per_env=8, save_interval=10**6)
+    lab = Lab(runs, train_cfg=EnvCfg(num_envs=16), num_shown=4, ppo=ppo, train_iterations=iterations)
+    viewer = Viewer(lab, port=free_port())
+    lab.start()
+    viewer.start()
+    stop = threading.Event()
+    pages = [0]
+
+    def churn(url: str) -> None:
+        # the pages live in another process, as browsers do: this one's memory is the lab's alone
+        p = subprocess.Popen([sys.executable, "-c", CHURN, url], stdout=subprocess.PIPE, text=True)
+        stop.wait()
+        p.terminate()
+        pages[0] += len(p.communicate(timeout=30)[0].split())
+
+    threads = [threading.Thread(target=churn, args=(viewer.url,), daemon=True)]
+    threads[0].start()
+    player = play_viewer = None
+    samples: list[tuple[int, float]] = []
+    saves = switches = 0
+    t_next = time.time()
+    try:
+        while lab.mode == "train":
+            it = lab.train_stats.iteration if lab.train_stats else 0
+            if time.time() >= t_next:
+                t_next = time.time() + 2.0
+                lab.apply(Change("save checkpoint", True))
+                saves += 1
+                if player is None and list(lab.run_dir.glob("model_*.pt")):
+                    player = Lab(runs, run_dir=lab.run_dir, num_shown=2)
+                    play_viewer = Viewer(player, port=free_port())
+                    player.start()
+                    play_viewer.start()
+                    threads.append(threading.Thread(target=churn, args=(play_viewer.url,), daemon=True))
+                    threads[-1].start()
+                elif player is not None:
+                    choices = player.checkpoints()
+                    player.apply(Change("checkpoint", choices[switches % len(choices)]))
+                    switches += 1
+                samples.append((it, rss_mb()))
+            time.sleep(0.1)
+        last = lab.train_stats.iteration
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(timeout=5)
+        for src, v in ((lab, viewer), (player, play_viewer)):
+            if src is not None:
+                src.shutdown()
+                v.stop()
+                src.close()
+    warm = [m for it, m in samples if it >= iterations // 4]
+    growth = max(warm) - warm[0]
+    with capsys.disabled():
+        print(
+            f"\nsoak: {last + 1} iterations, {pages[0]} pages came and went, {saves} saves, {switches} switches; "
+            f"RSS after warm-up {warm[0]:.0f} MB, peak {max(warm):.0f} MB (+{growth:.1f} MB); by iteration: "
+            + ", ".join(f"{it}: {m:.0f}" for it, m in samples[:: max(len(samples) // 8, 1)])
+        )
+    assert last == iterations - 1, "training reached its last iteration"
+    assert viewer.errors == 0 and (play_viewer is None or play_viewer.errors == 0), viewer.last_error
+    assert switches >= 2 and saves >= 3
+    assert growth < 100.0

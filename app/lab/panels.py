@@ -144,22 +144,26 @@ class TsnePanel:
     """A plotly scatter of t-SNE'd latents, on every page: the source's latest snapshot."""
 
     def __init__(self):
-        self.handles: list[viser.GuiPlotlyHandle] = []
+        self.handles: dict[int, viser.GuiPlotlyHandle] = {}
+        """per page (client id); a page that leaves is dropped, with its figure"""
         self.shown: Embedding | None = None
 
-    def build(self, gui: viser.GuiApi) -> None:
-        self.handles.append(gui.add_plotly(self.figure(self.shown), aspect=1.0))
+    def build(self, gui: viser.GuiApi, page: int) -> None:
+        self.handles[page] = gui.add_plotly(self.figure(self.shown), aspect=1.0)
+
+    def drop(self, page: int) -> None:
+        self.handles.pop(page, None)
 
     def show(self, emb: Embedding | None) -> None:
         if emb is self.shown:
             return
         self.shown = emb
         fig = self.figure(emb)
-        for h in list(self.handles):
+        for page, h in list(self.handles.items()):
             try:
                 h.figure = fig
             except Exception:
-                self.handles.remove(h)
+                self.handles.pop(page, None)
 
     @staticmethod
     def figure(emb: Embedding | None) -> go.Figure:

@@ -8,6 +8,7 @@ page; each page has its own GUI, selected world, camera follow and plots.
 
 from __future__ import annotations
 
+import ctypes
 import socket
 import threading
 import time
@@ -39,6 +40,18 @@ TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
 USER_QUIET_S = 1.0
 """a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
+
+
+def release_freed_memory() -> None:
+    """Hand memory freed by a page that left back to the OS (glibc keeps it in its arenas otherwise).
+
+    Measured: 120 pages coming and going raised the lab's resident memory by about 0.8 MB each, none of it
+    live Python objects; after `malloc_trim` it fell back below where it started.
+    """
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -136,6 +149,8 @@ class Viewer:
         """frames at the trail rate, for the commanded-vs-actual path"""
         self.clients: dict[int, ClientState] = {}
         self.clients_lock = threading.Lock()
+        self._departed: set[int] = set()
+        """pages that left before their GUI was built (their connect callback drops them)"""
         self.frames_shown = 0
         self.errors = 0
         self.last_error = ""
@@ -160,11 +175,19 @@ class Viewer:
         except Exception:  # a page that leaves while its GUI is built
             return
         with self.clients_lock:
+            # a page that left while its GUI was being built must not be kept (with its panels) for good
+            if client.client_id in self._departed:
+                self._departed.discard(client.client_id)
+                self.tsne.drop(client.client_id)
+                return
             self.clients[client.client_id] = st
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         with self.clients_lock:
-            self.clients.pop(client.client_id, None)
+            if self.clients.pop(client.client_id, None) is None:
+                self._departed.add(client.client_id)
+            self.tsne.drop(client.client_id)
+        release_freed_memory()
 
     def _build_gui(self, st: ClientState) -> None:
         gui, h = st.client.gui, st.handles
@@ -189,7 +212,7 @@ class Viewer:
                 if ctl.folder == "t-SNE":
                     h[ctl.label] = self._add_control(st, ctl)
                     st.controls.append((ctl, h[ctl.label]))
-            self.tsne.build(gui)
+            self.tsne.build(gui, st.client.client_id)
 
     def _add_access_controls(self, st: ClientState) -> None:
         """A `token` field when changes need one; a line saying so when the lab is view-only."""
