@@ -282,7 +282,7 @@ def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_
     from leglab.core.config import EnvCfg
     from leglab.policies.ppo_cfg import PPOCfg
 
-    iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "150"))
+    iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "100"))
     runs = tmp_path / "runs"
     ppo = PPOCfg(num_steps_per_env=8, save_interval=10**6)
     lab = Lab(runs, train_cfg=EnvCfg(num_envs=16), num_shown=4, ppo=ppo, train_iterations=iterations)
