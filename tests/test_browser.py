@@ -1,5 +1,6 @@
 """The live lab in a real headless chromium (Debian's), driven by playwright."""
 
+import contextlib
 import time
 
 import imageio.v3 as iio
@@ -392,17 +393,13 @@ def test_no_msaa_switch_drops_the_multisampling_a_page_asks_for(browser):
         b.close()
 
 
-def greyed(page, label: str) -> bool:
-    return control_row(page, label).locator("[role=slider]").first.get_attribute("aria-disabled") == "true"
-
-
-def test_a_page_without_the_token_watches_and_typing_it_lets_the_page_steer(browser, tmp_path):
-    from leglab.app.lab.access import Access
-
+@contextlib.contextmanager
+def small_lab_page(browser, tmp_path, access):
+    """A small training lab under `access`, and a page open on it."""
     lab = Lab(
         tmp_path, train_cfg=EnvCfg(num_envs=8), num_shown=2, ppo=PPOCfg(num_steps_per_env=8), record=False
     )
-    viewer = Viewer(lab, port=free_port(), access=Access(token="open-sesame"))
+    viewer = Viewer(lab, port=free_port(), access=access)
     lab.start()
     viewer.start()
     ctx = browser.new_context(viewport={"width": 1100, "height": 700})
@@ -410,6 +407,21 @@ def test_a_page_without_the_token_watches_and_typing_it_lets_the_page_steer(brow
         page = ctx.new_page()
         page.goto(viewer.url)
         page.get_by_text("vx actual").wait_for(timeout=60_000)
+        yield lab, viewer, page
+    finally:
+        ctx.close()
+        lab.shutdown()
+        viewer.stop()
+
+
+def greyed(page, label: str) -> bool:
+    return control_row(page, label).locator("[role=slider]").first.get_attribute("aria-disabled") == "true"
+
+
+def test_a_page_without_the_token_watches_and_typing_it_lets_the_page_steer(browser, tmp_path):
+    from leglab.app.lab.access import Access
+
+    with small_lab_page(browser, tmp_path, Access(token="open-sesame")) as (lab, viewer, page):
         box = number_input(page, "vx")
         assert greyed(page, "vx"), "a page without the token sees greyed controls"
         world = int(lab.stream.worlds[0])
@@ -435,31 +447,13 @@ def test_a_page_without_the_token_watches_and_typing_it_lets_the_page_steer(brow
             assert time.time() < deadline, "the token never enabled the controls"
             time.sleep(0.1)
         steer_first(box, lab, world, 0.3)  # now it reaches the sim
-    finally:
-        ctx.close()
-        lab.shutdown()
-        viewer.stop()
 
 
 def test_a_view_only_lab_says_so_and_its_controls_are_greyed(browser, tmp_path):
     from leglab.app.lab.access import Access
 
-    lab = Lab(
-        tmp_path, train_cfg=EnvCfg(num_envs=8), num_shown=2, ppo=PPOCfg(num_steps_per_env=8), record=False
-    )
-    viewer = Viewer(lab, port=free_port(), access=Access(view_only=True))
-    lab.start()
-    viewer.start()
-    ctx = browser.new_context(viewport={"width": 1100, "height": 700})
-    try:
-        page = ctx.new_page()
-        page.goto(viewer.url)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+    with small_lab_page(browser, tmp_path, Access(view_only=True)) as (_, _, page):
         assert control_row(page, "access").locator("input").last.input_value() == "view only"
         for label in ("vx", "speed"):
             assert greyed(page, label), label
         assert not greyed(page, "world"), "choosing what to watch stays the page's own"
-    finally:
-        ctx.close()
-        lab.shutdown()
-        viewer.stop()

@@ -1,5 +1,6 @@
 """Long and shared sessions: a full disk, a hostile page, view-only and token access, memory over time."""
 
+import logging
 import os
 import signal
 import subprocess
@@ -268,7 +269,7 @@ def rss_mb() -> float:
 
 
 @pytest.mark.slow
-def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_path, capsys):
+def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_path, capsys, caplog):
     """A training lab and a playing lab in one process, pages connecting and leaving every second, saves and
     checkpoint switches every few; resident memory after warm-up must stay within a bound.
 
@@ -283,6 +284,9 @@ def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_
     from leglab.policies.ppo_cfg import PPOCfg
 
     iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "100"))
+    crashed: list[str] = []  # exceptions no thread handled
+    hook = threading.excepthook
+    threading.excepthook = lambda args: crashed.append(f"{args.thread.name}: {args.exc_value!r}")
     runs = tmp_path / "runs"
     ppo = PPOCfg(num_steps_per_env=8, save_interval=10**6)
     lab = Lab(runs, train_cfg=EnvCfg(num_envs=16), num_shown=4, ppo=ppo, train_iterations=iterations)
@@ -327,6 +331,7 @@ def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_
             time.sleep(0.1)
         last = lab.train_stats.iteration
     finally:
+        threading.excepthook = hook
         stop.set()
         for t in threads:
             t.join(timeout=5)
@@ -347,3 +352,5 @@ def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_
     assert viewer.errors == 0 and (play_viewer is None or play_viewer.errors == 0), viewer.last_error
     assert switches >= 2 and saves >= 3
     assert growth < 100.0
+    errors = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
+    assert not crashed and not errors, (crashed, errors)
