@@ -29,17 +29,10 @@ class Controller:
         self.q0 = np.array(j["default_pose"], np.float64)
         self.low = np.array([-np.inf if v is None else v for v in j["range_low"]])
         self.high = np.array([np.inf if v is None else v for v in j["range_high"]])
-        self.qadr, self.vadr, self.act_ids = [], [], []
-        by_joint = {int(model.actuator_trnid[i, 0]): i for i in range(model.nu)}
-        for name in self.names:
-            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-            if jid < 0:
-                raise MetadataError(f"joints.names: joint {name!r} is not in the model")
-            if jid not in by_joint:
-                raise MetadataError(f"joints.names: no actuator drives joint {name!r}")
-            self.qadr.append(int(model.jnt_qposadr[jid]))
-            self.vadr.append(int(model.jnt_dofadr[jid]))
-            self.act_ids.append(by_joint[jid])
+        joints = joint_actuators(model, self.names)
+        self.qadr = [int(model.jnt_qposadr[jid]) for jid, _ in joints]
+        self.vadr = [int(model.jnt_dofadr[jid]) for jid, _ in joints]
+        self.act_ids = [act for _, act in joints]
         free = np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)
         if free.size != 1:
             raise MetadataError("robot: the model needs exactly one free joint (the trunk)")
@@ -145,6 +138,22 @@ OBSERVATIONS = {
 """what each observation term of the contract is, computed from MjData and the controller's own state"""
 
 
+def joint_actuators(
+    model: mujoco.MjModel, names: list[str], source: str = "the model"
+) -> list[tuple[int, int]]:
+    """(joint id, id of the actuator driving it) for each joint the contract names, in policy order."""
+    by_joint = {int(model.actuator_trnid[i, 0]): i for i in range(model.nu)}
+    out = []
+    for name in names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise MetadataError(f"joints.names: joint {name!r} is not in {source}")
+        if jid not in by_joint:
+            raise MetadataError(f"joints.names: no actuator of {source} drives joint {name!r}")
+        out.append((jid, by_joint[jid]))
+    return out
+
+
 def sensor_slice(model: mujoco.MjModel, name: str, field: str) -> slice:
     sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
     if sid < 0:
@@ -205,14 +214,7 @@ def load_model(meta: dict, mjcf_text: str, source: str, allow_model_change: bool
             f"control.control_dt: {c['control_dt']} s is not physics_dt {c['physics_dt']} s × decimation {c['decimation']}"
         )
     j = meta["joints"]
-    by_joint = {int(model.actuator_trnid[i, 0]): i for i in range(model.nu)}
-    for k, name in enumerate(j["names"]):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0:
-            raise MetadataError(f"joints.names: joint {name!r} is not in {source}")
-        if jid not in by_joint:
-            raise MetadataError(f"joints.names: no actuator of {source} drives joint {name!r}")
-        i = by_joint[jid]
+    for k, (_, i) in enumerate(joint_actuators(model, j["names"], source)):
         model.actuator_gaintype[i] = mujoco.mjtGain.mjGAIN_FIXED
         model.actuator_biastype[i] = mujoco.mjtBias.mjBIAS_AFFINE
         model.actuator_gainprm[i, 0] = j["kp"][k]

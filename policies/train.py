@@ -74,6 +74,11 @@ def warn(msg: str) -> None:
     print(f"warning: {msg}", file=sys.stderr, flush=True)
 
 
+def reason(e: OSError) -> str:
+    """What went wrong with a write, briefly ("No space left on device")."""
+    return str(e.strerror or e)
+
+
 class LeglabRunner(OnPolicyRunner):
     """OnPolicyRunner with atomic checkpoint writes and weights-only loading.
 
@@ -93,7 +98,7 @@ class LeglabRunner(OnPolicyRunner):
         except OSError as e:
             self.save_error = e
             last = self.last_saved.name if self.last_saved else "none"
-            warn(f"checkpoint {Path(path).name} not written ({e.strerror or e}); the last good one is {last}")
+            warn(f"checkpoint {Path(path).name} not written ({reason(e)}); the last good one is {last}")
             return
         self.save_error = None
         self.last_saved = Path(path)
@@ -177,6 +182,7 @@ class Trainer:
             self.curriculum.update(self.steps_done(self.runner.current_learning_iteration))
         self.latents = LatentTap(self.env.num_envs)
         self.latents.attach(self.runner.alg.actor)
+        self._progress_warned = False
         self.listeners.append(self._write_progress)
         self._hook_logger()
 
@@ -189,9 +195,9 @@ class Trainer:
         try:
             self._append_progress(s)
         except OSError as e:
-            if not getattr(self, "_progress_warned", False):
+            if not self._progress_warned:
                 self._progress_warned = True
-                warn(f"progress.csv not written from iteration {s.iteration} on ({e.strerror or e})")
+                warn(f"progress.csv not written from iteration {s.iteration} on ({reason(e)})")
 
     def _append_progress(self, s: IterationStats) -> None:
         path = self.run_dir / "progress.csv"
@@ -217,7 +223,7 @@ class Trainer:
             try:
                 original(learn_time=learn_time, **args, **kw)
             except OSError as e:  # tensorboard on a full disk: training goes on without it
-                warn(f"tensorboard logging stopped ({e.strerror or e}); training goes on")
+                warn(f"tensorboard logging stopped ({reason(e)}); training goes on")
                 # not None: rsl_rl only saves checkpoints while it has a writer
                 logger.writer = _NullWriter()
                 original(learn_time=learn_time, **args, **kw)
@@ -296,9 +302,7 @@ class Trainer:
         try:
             self.export_onnx(ckpt)
         except OSError as e:
-            warn(
-                f"policy.onnx not written ({e.strerror or e}); `leglab export {self.run_dir}` writes it later"
-            )
+            warn(f"policy.onnx not written ({reason(e)}); `leglab export {self.run_dir}` writes it later")
         return ckpt
 
     def save(self) -> Path:
@@ -308,14 +312,14 @@ class Trainer:
         if self.runner.save_error is not None:
             last = self.runner.last_saved
             raise OSError(
-                f"checkpoint {path} could not be written ({self.runner.save_error.strerror or self.runner.save_error});"
+                f"checkpoint {path} could not be written ({reason(self.runner.save_error)});"
                 f" the last good checkpoint is {last or 'none'}: free some space and continue with --resume"
             )
         if self.runner.logger.writer is not None:
             try:
                 self.runner.logger.writer.flush()
             except OSError as e:
-                warn(f"tensorboard events not flushed ({e.strerror or e})")
+                warn(f"tensorboard events not flushed ({reason(e)})")
         return path
 
     def export_onnx(self, checkpoint: Path | None = None) -> Path:

@@ -9,6 +9,7 @@ page; each page has its own GUI, selected world, camera follow and plots.
 from __future__ import annotations
 
 import ctypes
+import functools
 import socket
 import threading
 import time
@@ -42,16 +43,23 @@ USER_QUIET_S = 1.0
 """a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
 
 
+@functools.cache
+def _malloc_trim():
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):  # not glibc
+        return None
+
+
 def release_freed_memory() -> None:
     """Hand memory freed by a page that left back to the OS (glibc keeps it in its arenas otherwise).
 
     Measured: 120 pages coming and going raised the lab's resident memory by about 0.8 MB each, none of it
     live Python objects; after `malloc_trim` it fell back below where it started.
     """
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc
-        pass
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -172,11 +180,12 @@ class Viewer:
         st = ClientState(client, allowed=self.access.initially_allowed())
         try:
             self._build_gui(st)
+            built = True
         except Exception:  # a page that leaves while its GUI is built
-            return
+            built = False
         with self.clients_lock:
             # a page that left while its GUI was being built must not be kept (with its panels) for good
-            if client.client_id in self._departed:
+            if not built or client.client_id in self._departed:
                 self._departed.discard(client.client_id)
                 self.tsne.drop(client.client_id)
                 return

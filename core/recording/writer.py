@@ -93,6 +93,8 @@ class Recorder:
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)
         ]
         self.kin = Kinematics(model)  # body transforms relative to each world's grid cell
+        self.meshes = body_meshes(model)
+        """each body's mesh, logged into every part"""
         self.flush_every = flush_every
         self.rate_hz = rate_hz
         self.max_bytes = max_bytes
@@ -138,8 +140,7 @@ class Recorder:
         """Start the next part; drop the oldest parts but the first while the session is over its cap."""
         self.rec.flush()
         self.rec.disconnect()
-        n = int(self.path.stem.rpartition("_part")[2]) + 1 if len(self.parts) > 1 else 2
-        self._open(part_path(self.first, n))
+        self._open(part_path(self.first, len(self.parts) + self.thinned + 1))
         while len(self.parts) > 2 and self.size_bytes() > self.max_bytes:
             self.parts.pop(1).unlink(missing_ok=True)
             self.thinned += 1
@@ -166,7 +167,7 @@ class Recorder:
             rr.Boxes3D(centers=[[0, 0, -0.005]], half_sizes=[[10, 10, 0.005]], colors=[[80, 90, 105]]),
             static=True,
         )
-        meshes = body_meshes(self.model)
+        meshes = self.meshes
         offsets = display_offsets(len(self.worlds))
         for k in range(len(self.worlds)):
             # each world drawn at its own grid cell, as in the browser lab; body transforms are relative to it
