@@ -132,6 +132,9 @@ class Eval:
     """--vx --vy --yaw --period-scale --amplitude-scale --gait --terrain"""
     seconds: float = 20.0
     num_envs: int = 64
+    gait_switch_every: float | None = None
+    """also run the same worlds changing gait this often [s], through the run's gaits, and report
+    switch_survival (and switch_vx_error, switch_contact_match) beside the usual keys"""
     json: bool = False
     """print one JSON object as the last line"""
 
@@ -144,10 +147,18 @@ class Eval:
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
         res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs)
+        keys = ["vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"]
+        if self.gait_switch_every is not None:
+            sw = evaluate(
+                self.run_dir, self.command, self.seconds, self.num_envs, switch_every=self.gait_switch_every
+            )
+            res |= {f"switch_{k}": sw[k] for k in ("survival", "vx_error", "contact_match")}
+            res |= {k: sw[k] for k in ("switch_every_s", "switch_gaits")}
+            keys += ["switch_survival", "switch_vx_error", "switch_contact_match"]
         if self.json:
             print(json.dumps(res))
         else:
-            for k in ("vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"):
+            for k in keys:
                 print(f"{k:>14}: {res[k]:.3f}")
             print(f"{'checkpoint':>14}: {res['checkpoint']}")
 

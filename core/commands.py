@@ -9,6 +9,7 @@ how a command is drawn in the scene (`commanded_path`), so the viewer stays gene
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,8 +63,9 @@ class Control:
     label: str
     """the exact GUI label"""
     kind: str
-    """'slider', 'dropdown', 'checkbox', 'button', 'number' or 'text' (both read-only), or 'scope': a
-    checkbox that sends the page's changes to every world instead of its selected one"""
+    """'slider', 'dropdown', 'checkbox', 'button', 'number' or 'text' (both read-only), 'scope': a
+    checkbox that sends the page's changes to every world instead of its selected one, or 'drive': the
+    field the page's key and gamepad script (static/drive.js) writes its messages to"""
     low: float = 0.0
     high: float = 1.0
     step: float = 0.01
@@ -92,17 +94,26 @@ class VelocityCommand:
         self.amplitude_scale = self.values[:, COMMAND_NAMES.index("amplitude_scale")]
         self.gait_idx = np.full(num_envs, self.gait_index(gait), dtype=np.int64)
         self.timer = np.zeros(num_envs, dtype=np.float32)
+        self.gait_timer = np.full(num_envs, np.inf, dtype=np.float32)
+        """seconds until each world's next gait change (inf: none; gait-conditioned training draws them)"""
         self.resample = True
         """False holds commands fixed (eval, and worlds a user has steered)"""
         self.held = np.zeros(num_envs, dtype=bool)
         """worlds whose commands a user set; they are never resampled"""
+        self.drive_target = np.zeros((num_envs, VELOCITY_COLUMNS), dtype=np.float32)
+        """what a driver (keys or a gamepad on a page) asks of each world [m/s, m/s, rad/s]"""
+        self.driving = np.zeros(num_envs, dtype=bool)
+        """worlds whose velocity command ramps towards `drive_target`"""
+        self.drive_stamp = np.zeros(num_envs, dtype=np.float64)
+        """wall time of each world's last drive message (a page that went quiet lets go: `release_stale`)"""
 
     def gait_index(self, gait: str) -> int:
         if gait not in self.gait_names:
             raise ValueError(f"unknown gait {gait!r}; valid gaits: {', '.join(self.gait_names)}")
         return self.gait_names.index(gait)
 
-    def sample(self, ids: np.ndarray) -> None:
+    def sample(self, ids: np.ndarray, gait: bool = True) -> None:
+        """Draw new commands for worlds `ids`: at a reset (`gait`: the gait too) or a resample."""
         if ids.size == 0:
             return
         ids = ids[~self.held[ids]] if self.resample else ids[:0]
@@ -111,15 +122,29 @@ class VelocityCommand:
             self.values[ids, j] = r.uniform(*getattr(c, f.name), k)
             if j == VELOCITY_COLUMNS - 1:
                 self.cmd[ids[r.random(k) < c.standing_fraction]] = 0.0
-        if c.gaits:
-            self.gait_idx[ids] = np.array([self.gait_index(g) for g in c.gaits])[
-                r.integers(len(c.gaits), size=k)
-            ]
+        if gait:
+            self.change_gait(ids)
         self.timer[ids] = 0.0
 
+    def change_gait(self, ids: np.ndarray) -> None:
+        """A gait-conditioned run's worlds `ids` draw a gait, and when they will next change it."""
+        c, r, k = self.cfg, self.rng, ids.size
+        if not c.gaits or k == 0:
+            return
+        self.gait_idx[ids] = np.array([self.gait_index(g) for g in c.gaits])[r.integers(len(c.gaits), size=k)]
+        self.gait_timer[ids] = r.uniform(*c.gait_change_s, k)
+
     def tick(self, dt: float) -> None:
+        if self.driving.any():
+            self._ramp(dt)
         self.timer += dt
-        self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s))
+        self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s), gait=False)
+        self.gait_timer -= dt
+        due = np.flatnonzero(self.gait_timer <= 0.0)
+        if due.size:
+            due = due[~self.held[due]] if self.resample else due[:0]
+            self.gait_timer[due] = np.inf
+            self.change_gait(due)
 
     def hold(self, values: dict[str, float], gait: str | None = None) -> None:
         """Hold every world at one command (evaluation): `values` by field name or label."""
@@ -130,6 +155,46 @@ class VelocityCommand:
         if gait is not None:
             self.apply(ids, "gait", gait)
 
+    # -- driving from a page: keys or a gamepad -----------------------------------------------------
+    def drive(self, ids: np.ndarray, message: str, now: float) -> dict:
+        """Take a page's drive message (see `parse_drive`) for worlds `ids`; return what was set.
+
+        The velocity command then ramps towards the stick (`DRIVE_RAMP`), and back to zero once released.
+        """
+        ids = np.asarray(ids, dtype=np.int64)
+        msg = parse_drive(message, len(self.gait_names))
+        out: dict = {}
+        if "v" in msg:
+            f = COMMANDS[:VELOCITY_COLUMNS]
+            lo = np.array([self._range(c)[0] for c in f], np.float32)
+            hi = np.array([self._range(c)[1] for c in f], np.float32)
+            stick = np.asarray(msg["v"], np.float32)
+            target = np.where(stick >= 0, stick * hi, -stick * lo)  # full stick is the control's end
+            self.drive_target[ids] = target
+            self.driving[ids] = True
+            self.drive_stamp[ids] = now
+            self.held[ids] = True
+            out["target"] = [round(float(x), 3) for x in target]
+        if "gait" in msg:
+            out["gait"] = self.apply(ids, "gait", self.gait_names[msg["gait"] - 1])
+        return out
+
+    def release_stale(self, now: float, after_s: float = 1.5) -> None:
+        """A driver that sent nothing for `after_s` [s of wall clock] let go: its worlds ramp to zero."""
+        stale = self.driving & (now - self.drive_stamp > after_s)
+        self.drive_target[stale] = 0.0
+
+    def _ramp(self, dt: float) -> None:
+        d = np.flatnonzero(self.driving)
+        cmd, target = self.cmd[d], self.drive_target[d]
+        # speeding up is gentle, slowing down twice as quick: a released key stops the robot soon
+        braking = (target - cmd) * cmd < 0
+        rate = np.where(braking, 2.0, 1.0) * DRIVE_RAMP * dt
+        new = cmd + np.clip(target - cmd, -rate, rate)
+        self.cmd[d] = np.where(np.abs(target - new) < 1e-5, target, new)  # no float dust short of the stick
+        done = np.all((target == 0.0) & (self.cmd[d] == 0.0), axis=1)
+        self.driving[d[done]] = False
+
     def controls(self) -> list[Control]:
         out = [
             Control(f.label, "slider", *self._range(f), f.step, f.default, refreshed=True) for f in COMMANDS
@@ -139,7 +204,17 @@ class VelocityCommand:
         )
         out.append(Control("apply to all", "scope", default=False))
         out += [Control(f.measured, "number", step=0.01, refreshed=True) for f in COMMANDS if f.measured]
+        out.append(Control("commands", "text", refreshed=True))
+        out.append(Control("drive", "drive"))
         return out
+
+    def describe(self, world: int) -> str:
+        """Whether a world's commands are held (a user set them) or drawn, for the page."""
+        if self.driving[world]:
+            return "driven (keys or gamepad); all held"
+        if self.held[world] or not self.resample:
+            return "held: all set here, none drawn"
+        return f"drawn: new ones in {max(self.cfg.resample_s - float(self.timer[world]), 0.0):.0f} s"
 
     def _range(self, f: CommandField) -> tuple[float, float]:
         """A control's range: its own, or the training range (which a curriculum may change)."""
@@ -157,14 +232,49 @@ class VelocityCommand:
         if not np.isfinite(v):
             raise ValueError(f"{f.label} must be a finite number, got {value!r}")
         v = float(np.clip(v, *self._range(f)))
-        self.values[ids, COMMANDS.index(f)] = v
+        j = COMMANDS.index(f)
+        self.values[ids, j] = v
         self.held[ids] = True
+        if j < VELOCITY_COLUMNS:  # a slider moved by hand takes the world back from a driver
+            self.driving[ids] = False
+            self.drive_target[ids] = 0.0
         return v
 
     def value(self, world: int, key: str) -> float | str:
         if key == "gait":
             return self.gait_names[int(self.gait_idx[world])]
         return float(self.values[world, COMMANDS.index(command_field(key))])
+
+
+DRIVE_RAMP = np.array([0.5, 0.5, 1.0], np.float32)
+"""how fast a held key or stick moves the velocity command [m/s², m/s², rad/s²]; twice this back to zero"""
+
+
+def parse_drive(message: str, num_gaits: int) -> dict:
+    """A page's drive message: JSON with `seq` (a counter, so a repeat is still a change), and `v`, the stick
+    as three numbers in [−1, 1] for vx, vy and yaw rate, and/or `gait`, a number key (1 = the first gait)."""
+    try:
+        msg = json.loads(message)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"a drive message is JSON, got {message[:80]!r} ({e.msg})") from None
+    if not isinstance(msg, dict) or not set(msg) <= {"seq", "v", "gait"}:
+        raise ValueError(f"a drive message has keys seq, v and gait, got {message[:80]!r}")
+    out: dict = {}
+    if "v" in msg:
+        v = msg["v"]
+        if not (
+            isinstance(v, list) and len(v) == VELOCITY_COLUMNS and all(isinstance(x, int | float) for x in v)
+        ):
+            raise ValueError(f"drive v is three numbers (vx, vy, yaw stick), got {v!r}")
+        if not all(np.isfinite(v)):
+            raise ValueError(f"drive v must be finite, got {v!r}")
+        out["v"] = [float(np.clip(x, -1.0, 1.0)) for x in v]
+    if "gait" in msg:
+        g = msg["gait"]
+        if not isinstance(g, int) or not 1 <= g <= num_gaits:
+            raise ValueError(f"drive gait is a number key 1–{num_gaits}, got {g!r}")
+        out["gait"] = g
+    return out
 
 
 def frame_values(frame, k: int) -> dict[str, float | str]:

@@ -32,8 +32,11 @@ class CommandCfg:
     standing_fraction: float = 0.1
     """fraction of resamples that command zero velocity"""
     gaits: tuple[str, ...] = ()
-    """gaits drawn per world at each resample, which makes the policy gait-conditioned (the gait is in its
-    observation); empty keeps every world on `EnvCfg.gait`"""
+    """gaits drawn per world at each reset and at random times within an episode, which makes the policy
+    gait-conditioned (the gait is in its observation); empty keeps every world on `EnvCfg.gait`"""
+    gait_change_s: tuple[float, float] = (2.0, 8.0)
+    """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
+    a change moves the legs to the new gait over one cycle (core.gaits.GaitBlend)"""
 
 
 @dataclass

@@ -82,6 +82,8 @@ class VelocityEnv(VecEnv):
 
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)
+        self.blend = gaits.GaitBlend(self.gait_offsets, self.gait_duty, self.command.gait_idx)
+        """each world's offsets and duty, moving to a new gait over a cycle when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
         self.feedback = np.zeros((n, nj), np.float32)
         self.last_feedback = np.zeros((n, nj), np.float32)
@@ -100,6 +102,7 @@ class VelocityEnv(VecEnv):
         self.last_a_ff = self.a_ff
         self.reset_worlds(np.arange(n))
         self.command.sample(np.arange(n))
+        self._compute_phase()
         self._read_state()
         self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
         self.privileged_obs = ObsLayout(PRIVILEGED_TERMS, self.state)
@@ -142,11 +145,12 @@ class VelocityEnv(VecEnv):
         return self.gait_period[self.command.gait_idx] * self.command.period_scale
 
     def _compute_phase(self) -> None:
-        g = self.command.gait_idx
-        self.phase = gaits.leg_phases(self.clock, self.gait_offsets[g])
-        self.duty = self.gait_duty[g]
-        self.desired_contacts = gaits.desired_contact(self.phase, self.duty)
-        amp = self.cfg.action.amplitude * self.command.amplitude_scale
+        b = self.blend
+        b.update(self.command.gait_idx)
+        self.phase = gaits.leg_phases(self.clock, b.offsets)
+        self.duty = b.duty
+        self.desired_contacts = b.desired_contact(self.phase)
+        amp = self.cfg.action.amplitude * self.command.amplitude_scale * b.gain
         self.lift = gaits.swing_lift(self.phase, self.duty, self.cfg.action.swing_lead) * amp[:, None]
         """each foot's reference lift, as swing-joint flexion [rad] (the imitation reference reads it)"""
         self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)
@@ -180,7 +184,9 @@ class VelocityEnv(VecEnv):
         self.foot_vel[unstable] = 0.0
         self.foot_pos = foot_pos
 
-        self.clock = np.mod(self.clock + self.dt / self.period, 1.0).astype(np.float32)
+        cycles = self.dt / self.period
+        self.clock = np.mod(self.clock + cycles, 1.0).astype(np.float32)
+        self.blend.advance(cycles)
         self.command.tick(self.dt)
         self.heading_target = self.heading_target + self.command.cmd[:, 2] * self.dt
         self.episode_length_buf += 1
@@ -247,6 +253,7 @@ class VelocityEnv(VecEnv):
         self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
         self.episode_length_buf[torch.from_numpy(ids)] = 0
         self.clock[ids] = self.rng.random(k)
+        self.blend.snap(ids)
         self.feedback[ids] = 0.0
         self.last_feedback[ids] = 0.0
         self.u[ids] = 0.0

@@ -130,3 +130,71 @@ def lift_to_joints(
 ) -> np.ndarray:
     """Joint offsets (N, joints) for each leg's lift (N, legs), given as the swing joint's flexion [rad]."""
     return (lift[:, list(leg_of_joint)] * np.asarray(joint_dirs, dtype=np.float32)).astype(np.float32)
+
+
+class GaitBlend:
+    """Each world's current phase offsets, duty and swing gain, moving to a newly commanded gait over a cycle.
+
+    A gait change that jumped the offsets at once would put a leg in mid-swing onto a stance schedule (the
+    gait-conditioned policy then learned to stand: reports/gaits/NOTES.md). Instead each leg's offset moves
+    by the shortest way round the cycle, with a smoothstep over `cycles` of the clock, and the duty follows.
+    Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
+    A world that resets takes its gait at once (`snap`).
+    """
+
+    def __init__(self, offsets: np.ndarray, duty: np.ndarray, gait_idx: np.ndarray, cycles: float = 1.0):
+        self.table_offsets = offsets.astype(np.float32)
+        """(G, legs) every gait's offsets"""
+        self.table_duty = duty.astype(np.float32)
+        self.table_gain = (duty < 1.0).astype(np.float32)
+        """(G,) 0 for a gait without swing (stand)"""
+        self.cycles = cycles
+        """how long a change takes, in gait cycles"""
+        self.target = gait_idx.copy()
+        self.offsets = self.table_offsets[gait_idx].copy()
+        self.duty = self.table_duty[gait_idx].copy()
+        self.gain = self.table_gain[gait_idx].copy()
+        self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy())
+        self.progress = np.ones(len(gait_idx), np.float32)
+        """(N,) how far each world's change has gone, 0 → 1"""
+        self._snap = np.zeros(len(gait_idx), bool)
+
+    def snap(self, ids: np.ndarray) -> None:
+        """Worlds `ids` take their next commanded gait at once (a reset)."""
+        self._snap[ids] = True
+
+    def advance(self, cycles: np.ndarray) -> None:
+        """The clock moved by `cycles` (N,) of each world's gait cycle."""
+        self.progress = np.minimum(self.progress + cycles / self.cycles, 1.0).astype(np.float32)
+
+    def update(self, gait_idx: np.ndarray) -> None:
+        """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
+        new = np.flatnonzero((gait_idx != self.target) | self._snap)
+        if new.size:
+            fo, fd, fg = self._from
+            fo[new], fd[new], fg[new] = self.offsets[new], self.duty[new], self.gain[new]
+            self.target[new] = gait_idx[new]
+            snap = self._snap[new]
+            self.progress[new] = np.where(snap, 1.0, 0.0)
+            self._snap[new] = False
+        fo, fd, fg = self._from
+        g = self.target
+        to_off, to_duty, to_gain = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
+        # a swingless gait has no duty of its own: blend the duty only between gaits that swing
+        to_duty = np.where(to_gain > 0, to_duty, fd)
+        from_duty = np.where(fg > 0, fd, to_duty)
+        s = self.progress * self.progress * (3.0 - 2.0 * self.progress)  # smoothstep
+        delta = np.mod(to_off - fo + 0.5, 1.0) - 0.5  # the shortest way round, in (−½, ½]
+        self.offsets = np.mod(fo + delta * s[:, None], 1.0).astype(np.float32)
+        self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
+        self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
+        # a world that reset this step has no "from": it starts on its gait
+        if new.size:
+            done = new[snap]
+            self.offsets[done], self.gain[done] = to_off[done], to_gain[done]
+            self.duty[done] = self.table_duty[g[done]]
+
+    def desired_contact(self, phase: np.ndarray) -> np.ndarray:
+        """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down
+        while its gain is under one half."""
+        return (phase < self.duty[:, None]) | (self.gain[:, None] < 0.5)

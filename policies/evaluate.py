@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 from tensordict import TensorDict
 
+from ..core import gaits
 from ..core.commands import COMMANDS
 from ..core.config import RewardCfg
 from ..core.env import VelocityEnv
 from ..core.rewards import build_terms
+from ..robots import get_robot
 from .checkpoints import latest_checkpoint
 from .policy import Policy, load_policy, run_env_cfg
 
@@ -63,9 +65,22 @@ def evaluate(
     warmup_s: float = 1.0,
     seed: int = 12345,
     checkpoint: Path | None = None,
+    switch_every: float | None = None,
 ) -> dict:
-    """Run the latest checkpoint (or `checkpoint`); tracking is averaged over worlds still alive, after `warmup_s`."""
+    """Run the latest checkpoint (or `checkpoint`); tracking is averaged over worlds still alive, after `warmup_s`.
+
+    `switch_every` [s] changes every world's gait that often, cycling through the gaits the run trained
+    (every gait with a swing, for a one-gait run), from the commanded one on; the run lasts at least one
+    change into each and back to the first.
+    """
+    cycle: list[str] = []
+    if switch_every is not None:
+        if not switch_every > 0:
+            raise ValueError(f"--gait-switch-every must be positive [s], got {switch_every}")
+        cycle = switch_cycle(run_dir, command.gait)
+        seconds = max(seconds, switch_every * len(cycle) + warmup_s)
     env, policy, obs = fixed_command_env(run_dir, command, num_envs, seconds, seed, checkpoint)
+    every = int(round(switch_every / env.dt)) if cycle else 0
     alive = np.ones(num_envs, bool)
     err = {"vx": [], "vy": [], "yaw": []}
     vx_all, match, reward, task_reward = [], [], [], []
@@ -74,6 +89,8 @@ def evaluate(
     steps = int(round(seconds / env.dt))
     warm = int(round(warmup_s / env.dt))
     for t in range(steps):
+        if every and t and t % every == 0:
+            env.command.apply(np.arange(num_envs), "gait", cycle[(t // every) % len(cycle)])
         obs, rew, done, _ = env.step(policy(obs))
         # the env resets a fallen world before returning; its pre-reset state is in terminated
         alive &= ~env.terminated
@@ -109,4 +126,19 @@ def evaluate(
         "seconds": seconds,
         "num_envs": num_envs,
         "unstable_resets": int(env.unstable_count),
-    }
+    } | ({"switch_every_s": switch_every, "switch_gaits": cycle} if cycle else {})
+
+
+def switch_cycle(run_dir: Path, first: str | None) -> list[str]:
+    """The gaits an evaluation with gait changes goes through, starting at `first` (default: the run's)."""
+    cfg = run_env_cfg(run_dir)
+    legs = get_robot(cfg.robot).num_feet
+    names = gaits.gait_names_for(legs)
+    cycle = list(cfg.commands.gaits) or [g for g in names if gaits.get_gait(g, legs).duty < 1]
+    first = first or cfg.gait
+    if first not in names:
+        raise ValueError(f"unknown gait {first!r}; valid gaits: {', '.join(names)}")
+    if first in cycle:
+        i = cycle.index(first)
+        return cycle[i:] + cycle[:i]
+    return [first, *cycle]

@@ -40,6 +40,9 @@ MAX_QUEUED = 256
 """changes waiting for the sim thread at most; a page flooding it is refused beyond this"""
 RECORD_MAX_GB = 2.0
 """default cap on one session's recording on disk [GB]"""
+DRIVE_RELEASE_S = 1.5
+"""a driving page repeats its stick every 0.5 s; after this long without a word its world slows to a stop
+[s of wall clock] (a closed tab or a lost connection never sends the key's release)"""
 
 
 def record_session(
@@ -213,7 +216,7 @@ class Lab:
         return play + self.env.command.controls() + training + tsne
 
     def control_values(self, frame: Frame, k: int) -> dict[str, float | str]:
-        return frame_values(frame, k)
+        return frame_values(frame, k) | {"commands": self.env.command.describe(int(self.worlds[k]))}
 
     def apply(self, change: Change) -> None:
         """Playback switches act at once (the sim thread polls them); the rest waits for the sim thread."""
@@ -313,6 +316,7 @@ class Lab:
     def _between_steps(self, env: VelocityEnv) -> None:
         """Runs in the sim thread after every env step: apply changes, honour pause, sample latents."""
         self._drain()
+        env.command.release_stale(time.perf_counter(), DRIVE_RELEASE_S)
         if self.stop.is_set() and self.trainer is not None and self.mode == "train":
             self.trainer.stop_requested = True
         while self.paused.is_set() and not self.stop.is_set():
@@ -364,6 +368,8 @@ class Lab:
             return saved
         if ch.label == "checkpoint":
             return self._load_policy(self.checkpoint_path(str(ch.value)))
+        if ch.label == "drive":
+            return env.command.drive(worlds, str(ch.value), time.perf_counter())
         return env.command.apply(worlds, ch.label, ch.value)
 
     def _load_policy(self, path: Path) -> str:

@@ -8,6 +8,7 @@ page; each page has its own GUI, selected world, camera follow and plots.
 
 from __future__ import annotations
 
+import base64
 import ctypes
 import functools
 import socket
@@ -16,6 +17,7 @@ import time
 import warnings
 from collections import deque
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import viser
@@ -39,8 +41,24 @@ PANEL_HZ = 5.0
 robots at 30 Hz, 9 fps without plots and trails, 3 fps with plots at 10 Hz)"""
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
+STATIC = Path(__file__).resolve().parents[2] / "static"
+"""the page-side code the lab serves"""
 USER_QUIET_S = 1.0
 """a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
+
+
+DRIVE_HINT = "keys: W/S A/D Q/E drive the selected world, 1–6 pick a gait, space pauses; or a gamepad"
+
+
+@functools.cache
+def drive_script_html() -> str:
+    """static/drive.js as a snippet the page runs once: viser shows HTML but runs no <script> in it, so
+    the script rides on an image that fails to load."""
+    code = base64.b64encode((STATIC / "drive.js").read_bytes()).decode("ascii")
+    return (
+        '<img alt="" src="data:image/gif;base64,AA==" style="display:none" '
+        f"onerror=\"if(!window.leglabDrive){{eval(atob('{code}'))}}\">"
+    )
 
 
 @functools.cache
@@ -267,6 +285,10 @@ class Viewer:
             return gui.add_number(ctl.label, 0.0, step=ctl.step, disabled=True)
         elif ctl.kind == "text":
             return gui.add_text(ctl.label, "", disabled=True)
+        elif ctl.kind == "drive":
+            handle = gui.add_text(ctl.label, "", hint=DRIVE_HINT)
+            gui.add_markdown(DRIVE_HINT)
+            gui.add_html(drive_script_html())
         else:
             raise ValueError(f"unknown control kind {ctl.kind!r}")
 

@@ -1,0 +1,82 @@
+"""Gait changes move each leg to the new gait's offsets over about a cycle, in training and on the page."""
+
+import numpy as np
+import pytest
+import torch
+
+from leglab.core import gaits
+from leglab.core.config import EnvCfg
+from leglab.core.env import VelocityEnv
+
+NAMES = gaits.GAIT_NAMES
+
+
+def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int = 256):
+    """The largest per-step change of any leg's lift (as a fraction of the amplitude) while walking `a`,
+    across the change to `b`, and while walking `b`."""
+    offsets, duty = gaits.gait_tables(NAMES)
+    clock = np.random.default_rng(0).random(n).astype(np.float32)
+    gait = np.full(n, NAMES.index(a))
+    blend = gaits.GaitBlend(offsets, duty, gait, cycles)
+    lifts = []
+    for t in range(200):
+        if t == 75:
+            gait = np.full(n, NAMES.index(b))
+        blend.update(gait)
+        lifts.append(
+            gaits.swing_lift(gaits.leg_phases(clock, blend.offsets), blend.duty) * blend.gain[:, None]
+        )
+        clock = np.mod(clock + per_step, 1.0)
+        blend.advance(np.full(n, per_step, np.float32))
+    d = np.abs(np.diff(np.array(lifts), axis=0)).max(axis=(1, 2))
+    return d[:70].max(), d[74:130].max(), d[140:].max()
+
+
+@pytest.mark.parametrize("a", NAMES)
+def test_no_leg_jumps_across_any_gait_change(a):
+    for b in NAMES:
+        if b == a:
+            continue
+        before, across, after = _largest_steps(a, b, cycles=1.0)
+        assert across <= 1.2 * max(before, after), (a, b, before, across, after)
+        # the same change made at once would jump a leg from stance to full lift
+        _, abrupt, _ = _largest_steps(a, b, cycles=1e-6)
+        assert abrupt > 1.4 * max(before, after), (a, b, abrupt)
+
+
+def test_the_env_blends_a_page_s_gait_change_and_arrives_at_the_new_gait():
+    env = VelocityEnv(EnvCfg(num_envs=4, gait="trot"))
+    env.command.hold({"vx": 0.0}, "trot")
+    env.reset_now(np.arange(4))
+    zero = torch.zeros(4, env.num_actions)
+    steps = []
+    for t in range(150):
+        if t == 50:
+            env.command.apply(np.arange(4), "gait", "pace")  # what the page's dropdown does
+        prev = env.a_ff.copy()
+        env.step(zero)
+        kept = ~env.terminated  # a world that fell restarts on its gait at once: not a transition
+        steps.append(np.abs(env.a_ff - prev)[kept].max(initial=0.0))
+    assert max(steps[50:80]) <= 1.2 * max(steps[:50])
+    pace = NAMES.index("pace")
+    assert np.allclose(env.blend.offsets, env.gait_offsets[pace], atol=1e-5)
+    assert np.array_equal(
+        env.desired_contacts, gaits.leg_phases(env.clock, env.gait_offsets[[pace] * 4]) < 0.5
+    )
+
+
+def test_a_reset_takes_its_gait_at_once_and_training_changes_gaits_within_episodes():
+    cfg = EnvCfg(num_envs=64, gait="trot", episode_s=60.0)
+    cfg.commands.gaits = ("trot", "pace", "bound")
+    cfg.commands.gait_change_s = (0.5, 1.0)
+    env = VelocityEnv(cfg)
+    assert np.allclose(env.blend.offsets, env.gait_offsets[env.command.gait_idx])  # drawn at reset, no blend
+    first = env.command.gait_idx.copy()
+    zero = torch.zeros(64, env.num_actions)
+    changed_mid_blend = 0
+    for _ in range(60):  # 1.2 s: every world has drawn again at least once
+        env.step(zero)
+        changed_mid_blend += int((env.blend.progress < 1.0).sum())
+    assert (env.command.gait_idx != first).any()
+    assert changed_mid_blend > 0  # the draws within an episode blend
+    assert np.all(np.isinf(env.command.gait_timer) | (env.command.gait_timer <= 1.0))
