@@ -273,6 +273,9 @@ class Bench:
     """PPO iterations to time"""
     viewer: bool = False
     """also time training while the browser lab streams 16 worlds to a headless client"""
+    clients: int = 1
+    """with --viewer: also time it with this many headless pages, each on its own world
+    (viewer<N>_train_sps beside train_sps)"""
     record: bool = False
     """also time training while session.rrd records 16 worlds at every step"""
     browser: bool = False
@@ -306,8 +309,16 @@ class Bench:
         else:
             from .bench.throughput import print_bench, run_bench
 
+            if self.clients < 1:
+                raise ValueError(f"--clients must be at least 1, got {self.clients}")
             res = run_bench(
-                self.robot, self.num_envs, self.seconds, self.iterations, self.viewer, self.record
+                self.robot,
+                self.num_envs,
+                self.seconds,
+                self.iterations,
+                self.viewer,
+                self.record,
+                self.clients,
             )
             print_bench(res)
         if self.json:

@@ -92,7 +92,13 @@
     return null;
   }
 
+  let lookedAt = 0;
   function tick() {
+    const now = Date.now();
+    if (!(field && field.isConnected) && now - lookedAt > 1000) {
+      lookedAt = now; // hide the channel's row as soon as the panel has it (a page scan at most each 1 s)
+      driveInput();
+    }
     const pad = firstPad();
     let v = keyStick();
     if (pad) {
@@ -109,7 +115,6 @@
     }
     const key = v.join(",");
     const moving = v.some((x) => x !== 0);
-    const now = Date.now();
     if (key !== state.sent || (moving && now - state.lastSent > HEARTBEAT_MS)) {
       send({ v: v });
       state.sent = key;

@@ -95,6 +95,7 @@ def run_bench(
     iterations: int = 6,
     viewer: bool = False,
     record: bool = False,
+    clients: int = 1,
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
@@ -120,11 +121,18 @@ def run_bench(
         res["viewer_train_sps"], info = viewer_train_sps(cfg, iterations)
         res["viewer_ratio"] = res["viewer_train_sps"] / train
         res.update(info)
+        if clients > 1:
+            sps, info = viewer_train_sps(cfg, iterations, clients=clients)
+            res[f"viewer{clients}_train_sps"] = sps
+            res[f"viewer{clients}_ratio"] = sps / train
+            res |= {f"viewer{clients}_{k.removeprefix('viewer_')}": v for k, v in info.items()}
+            res["clients"] = clients
     return res
 
 
-def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[float, dict]:
-    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to one connected headless client."""
+def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1) -> tuple[float, dict]:
+    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to `clients` headless pages, each
+    with its own selected world (so each gets its own plots and paths, as tabs of a class would)."""
     from ..lab.live import Lab
     from ..lab.viewer import Viewer, free_port
     from .client import PageClient
@@ -133,17 +141,28 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16) -> tuple[flo
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
         viewer.start()
-        client = PageClient(viewer.url, decode=False)  # registers as a page, so the viewer streams to it
+        # pages register as a page would (the viewer streams only to those)
+        pages = [PageClient(viewer.url, decode=clients > 1) for _ in range(clients)]
         try:
+            if clients > 1:
+                for i, page in enumerate(pages):
+                    page.wait_for("world")
+                    page.set_value("world", i % shown)
             time.sleep(1.0)
             lab.trainer.quiet = True
             lab.trainer.run(iterations=1)
-            f0, t0 = viewer.frames_shown, time.perf_counter()
+            f0, b0, t0 = viewer.frames_shown, sum(p.bytes for p in pages), time.perf_counter()
             lab.trainer.run(iterations=iterations)
             dt = time.perf_counter() - t0
-            info = {"viewer_fps": (viewer.frames_shown - f0) / dt, "client_mb_per_s": client.bytes / 1e6 / dt}
+            received = sum(p.bytes for p in pages) - b0
+            info = {
+                "viewer_fps": (viewer.frames_shown - f0) / dt,
+                "client_mb_per_s": received / 1e6 / dt / clients,
+                "pages_alive": sum(not p.closed.is_set() for p in pages),
+            }
         finally:
-            client.close()
+            for page in pages:
+                page.close()
             viewer.stop()
             lab.shutdown()
         return iterations * lab.trainer.ppo.num_steps_per_env * cfg.num_envs / dt, info
@@ -164,4 +183,11 @@ def print_bench(res: dict) -> None:
         print(
             f"PPO + viewer  : {v:10.0f} env steps/s  ({res['viewer_ratio']:.2f} × PPO alone; "
             f"{res['viewer_fps']:.0f} frames/s streamed to a headless client)"
+        )
+    n = res.get("clients", 1)
+    if n > 1:
+        v = res[f"viewer{n}_train_sps"]
+        print(
+            f"PPO + {n} pages: {v:10.0f} env steps/s  ({res[f'viewer{n}_ratio']:.2f} × PPO alone; "
+            f"{res[f'viewer{n}_fps']:.0f} frames/s, {res[f'viewer{n}_client_mb_per_s']:.2f} MB/s per page)"
         )

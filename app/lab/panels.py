@@ -42,6 +42,10 @@ def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
     return tuple(out)
 
 
+# sim time in seconds: uPlot's x scale is a date by default, which printed "1/1/70 12:00am" and ":06.200"
+SECONDS = {"scales": {"x": uplot.Scale(time=False)}, "axes": (uplot.Axis(label="sim time [s]"), uplot.Axis())}
+
+
 class Plots:
     """One page's charts; `update(history, world)` redraws them for that page's selected world."""
 
@@ -60,6 +64,7 @@ class Plots:
                 _series(self.reward_names),
                 title="reward terms [1/s]",
                 aspect=1.6,
+                **SECONDS,
             )
             names = [n for f in COMMANDS[:VELOCITY_COLUMNS] for n in (f"{f.name} cmd", f.name)]
             self.charts["tracking"] = gui.add_uplot(
@@ -67,6 +72,7 @@ class Plots:
                 _series(names, set(range(0, len(names), 2))),
                 title="commanded vs actual",
                 aspect=1.6,
+                **SECONDS,
             )
             # torques grouped by the robot's own legs
             for leg, joints in zip(self.legs, self.leg_joints, strict=True):
@@ -75,12 +81,14 @@ class Plots:
                     _series([f"{leg} {short[j]}" for j in joints]),
                     title=f"{leg} torques [N·m]",
                     aspect=2.2,
+                    **SECONDS,
                 )
             self.charts["latents"] = gui.add_uplot(
                 z * (1 + NUM_LATENT),
                 _series([f"unit {i}" for i in range(NUM_LATENT)]),
                 title="latent neurons (last hidden layer)",
                 aspect=1.6,
+                **SECONDS,
             )
         self.units: np.ndarray | None = None
 

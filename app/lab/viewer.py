@@ -121,6 +121,8 @@ class ClientState:
     controls: list = field(default_factory=list)
     """(Control, handle) of the source's controls, to enable them when the page is let in"""
     last_refusal_notice: float = 0.0
+    loading: object = None
+    """the "starting" notification, removed when the page's first frame and panels are sent"""
 
     def notify_refusal(self, title: str, body: str) -> None:
         """A red notification, at most two a second: a page that floods refusals gets no flood back."""
@@ -196,6 +198,13 @@ class Viewer:
     # -- clients -----------------------------------------------------------------------------------
     def _on_connect(self, client: viser.ClientHandle) -> None:
         st = ClientState(client, allowed=self.access.initially_allowed())
+        # first of all, say what the lab is doing: a slow page can take seconds to draw the robots
+        try:
+            st.loading = client.add_notification(
+                "leglab is starting this page", self.starting_text(), loading=True, with_close_button=False
+            )
+        except Exception:
+            return  # the page left at once
         try:
             self._build_gui(st)
             built = True
@@ -340,6 +349,12 @@ class Viewer:
         def _(_):
             st.follow = bool(h["camera follow"].value)
 
+    def starting_text(self) -> str:
+        """What the source is doing, for a page that has no frame yet."""
+        fields = self.source.status(None).fields
+        what = ", ".join(f"{k} {v}" for k, v in fields.items() if k in ("mode", "robot", "policy"))
+        return f"{what}; {self.num_shown} robots appear with the first sim steps".replace("`", "")
+
     # -- the stream loop ---------------------------------------------------------------------------
     def start(self) -> None:
         self.thread.start()
@@ -420,6 +435,9 @@ class Viewer:
             cam.position = base + offset
         if status is None:
             return
+        if st.loading is not None:  # the page has its robots and panels now
+            st.loading.remove()
+            st.loading = None
         st.fresh = False
         self._show_paths(st)
         st.plots.update(self.history, k)

@@ -1,0 +1,135 @@
+"""The lab's pages, second round: eight at once, a page told what the lab does before its first frame, and
+plots whose time axes are seconds of sim time."""
+
+import os
+import re
+import tempfile
+import time
+
+import pytest
+
+from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env
+from leglab.app.bench.client import PageClient
+from leglab.app.lab.live import Lab
+from leglab.app.lab.viewer import Viewer, free_port
+from leglab.core.config import EnvCfg
+from leglab.policies.ppo_cfg import PPOCfg
+
+pytestmark = pytest.mark.slow
+playwright = pytest.importorskip("playwright.sync_api")
+
+# every string the page's 2D canvases draw (uPlot draws its axis values with fillText)
+RECORD_TEXT = """
+window.drawnText = [];
+const fill = CanvasRenderingContext2D.prototype.fillText;
+CanvasRenderingContext2D.prototype.fillText = function (text, ...rest) {
+  window.drawnText.push(String(text));
+  return fill.call(this, text, ...rest);
+};
+"""
+
+
+def small_lab(tmp: str, envs: int = 8) -> tuple[Lab, Viewer]:
+    lab = Lab(
+        tmp, train_cfg=EnvCfg(num_envs=envs), num_shown=8, ppo=PPOCfg(num_steps_per_env=8), record=False
+    )
+    return lab, Viewer(lab, port=free_port())
+
+
+def wait_until(cond, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
+    while not cond():
+        assert time.time() < deadline, what
+        time.sleep(0.05)
+
+
+def test_eight_pages_each_get_frames_and_their_own_world_and_leaving_together_breaks_nothing(tmp_path):
+    lab, viewer = small_lab(str(tmp_path), envs=16)
+    lab.start()
+    viewer.start()
+    try:
+        pages = [PageClient(viewer.url) for _ in range(8)]
+        for i, page in enumerate(pages):
+            page.wait_for("world")
+            page.set_value("world", i)
+        wait_until(lambda: len(viewer.clients) == 8, 30, "eight pages registered")
+        wait_until(
+            lambda: sorted(st.world for st in viewer.clients.values()) == list(range(8)), 30, "own worlds"
+        )
+        counts = [p.frames for p in pages]
+        wait_until(lambda: all(p.frames > c + 5 for p, c in zip(pages, counts, strict=True)), 30, "frames")
+        # each page's own controls: page 3 steers its world, nobody else's
+        world3 = int(lab.stream.worlds[3])
+        pages[3].set_value("vx", 0.35)
+        wait_until(lambda: abs(lab.env.command.cmd[world3, 0] - 0.35) < 1e-6, 20, "page 3's vx")
+        assert [bool(lab.env.command.held[int(w)]) for w in lab.stream.worlds[:8]] == [
+            i == 3 for i in range(8)
+        ]
+        for page in pages:  # all at once
+            page.close()
+        wait_until(lambda: not viewer.clients, 20, "every page dropped")
+        n0, step0 = viewer.frames_shown, lab.stream.step
+        wait_until(
+            lambda: lab.stream.step > step0 + 10 and viewer.frames_shown > n0 + 3, 30, "training goes on"
+        )
+        assert viewer.thread.is_alive() and lab.thread.is_alive() and viewer.errors == 0, viewer.last_error
+    finally:
+        lab.shutdown()
+        viewer.stop()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if not os.path.exists(CHROMIUM):
+        pytest.skip("Debian chromium is not installed (apt install chromium)")
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
+        yield b
+        b.close()
+
+
+def test_a_page_hears_what_the_lab_is_doing_before_its_first_frame(browser):
+    with tempfile.TemporaryDirectory() as tmp:
+        lab, viewer = small_lab(tmp)
+        viewer.start()  # the sim thread has not started: no frame exists
+        page = browser.new_page(viewport={"width": 1100, "height": 700})
+        try:
+            page.goto(viewer.url)
+            notice = page.get_by_text("leglab is starting this page")
+            notice.wait_for(timeout=30_000)
+            assert "training" in page.inner_text("body") and "robots appear" in page.inner_text("body")
+            lab.start()
+            notice.wait_for(state="detached", timeout=30_000)
+            assert viewer.frames_shown > 0
+        finally:
+            page.close()
+            lab.shutdown()
+            viewer.stop()
+
+
+def test_plot_time_axes_print_seconds_not_dates(browser):
+    with tempfile.TemporaryDirectory() as tmp:
+        lab, viewer = small_lab(tmp)
+        lab.start()
+        viewer.start()
+        ctx = browser.new_context(viewport={"width": 1100, "height": 900})
+        ctx.add_init_script(RECORD_TEXT)
+        page = ctx.new_page()
+        try:
+            page.goto(viewer.url)
+            page.get_by_text("vx actual").wait_for(timeout=60_000)
+            page.get_by_text("Plots", exact=True).click()  # the folder starts closed
+            page.get_by_text("commanded vs actual").wait_for(timeout=30_000)
+            wait_until(lambda: lab.stream.step * lab.env.dt > 3.0, 60, "three seconds of sim time")
+            page.evaluate("() => { window.drawnText = []; }")
+            time.sleep(3.0)
+            drawn = page.evaluate("() => window.drawnText")
+            assert "sim time [s]" in drawn
+            dates = [t for t in drawn if re.search(r"\d+/\d+/\d+|[ap]m$|^:\d", t)]
+            assert not dates, f"date-like axis labels: {dates[:5]}"
+            numbers = [float(t) for t in drawn if re.fullmatch(r"-?\d+(\.\d+)?", t)]
+            assert numbers and max(numbers) >= 2.0, drawn[:40]  # seconds of sim time, not 1/1/70
+        finally:
+            ctx.close()
+            lab.shutdown()
+            viewer.stop()
