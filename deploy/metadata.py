@@ -120,6 +120,10 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "swing_lead": float(cfg.action.swing_lead),
             "clock": "clock += control_dt / (period[gait] period_scale) after each step, mod 1; "
             "phase[leg] = (clock + offsets[gait][leg]) mod 1; stance while phase < duty[gait]",
+            "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "
+            "to the new gait's over one cycle of the clock (smoothstep of the cycles since the change), the "
+            "duty likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
+            "the gait applies at once",
             "mapping": {
                 "leg_of_joint": list(robot.leg_of_joint),
                 "joint_dirs": _floats(robot.joint_dirs),

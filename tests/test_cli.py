@@ -117,3 +117,26 @@ def test_env_steps_stop_at_the_first_iteration_boundary_past_them_and_resume_cou
     assert main(args) == 0  # the run already holds them: nothing more is trained, and no checkpoint is added
     assert len((d / "progress.csv").read_text().splitlines()[1:]) == 6
     assert sorted(p.name for p in d.glob("model_*.pt")) == ckpts
+
+
+def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny_run):
+    r = run(
+        "eval",
+        "--run-dir",
+        str(tiny_run),
+        "--seconds",
+        "1",
+        "--num-envs",
+        "4",
+        "--gait-switch-every",
+        "0.5",
+        "--json",
+    )
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    assert EVAL_KEYS | {"switch_survival", "switch_vx_error", "switch_contact_match"} <= set(res)
+    # a one-gait run goes through every gait with a swing, starting at its own
+    assert res["switch_gaits"] == ["trot", "pace", "bound", "pronk", "step"] and res["switch_every_s"] == 0.5
+    assert 0.0 <= res["switch_survival"] <= 1.0
+    bad = run("eval", "--run-dir", str(tiny_run), "--gait-switch-every", "0")
+    assert bad.returncode == 2 and "--gait-switch-every must be positive" in bad.stderr

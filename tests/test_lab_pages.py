@@ -6,6 +6,7 @@ import re
 import tempfile
 import time
 
+import numpy as np
 import pytest
 
 from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env
@@ -131,5 +132,31 @@ def test_plot_time_axes_print_seconds_not_dates(browser):
             assert numbers and max(numbers) >= 2.0, drawn[:40]  # seconds of sim time, not 1/1/70
         finally:
             ctx.close()
+            lab.shutdown()
+            viewer.stop()
+
+
+def test_a_page_s_camera_follows_its_world_at_the_lab_s_offset(browser):
+    with tempfile.TemporaryDirectory() as tmp:
+        lab, viewer = small_lab(tmp)
+        lab.start()
+        viewer.start()
+        page = browser.new_page(viewport={"width": 1100, "height": 700})
+        try:
+            page.goto(viewer.url)
+            page.get_by_text("vx actual").wait_for(timeout=60_000)
+            wait_until(lambda: len(viewer.clients) == 1, 30, "the page registered")
+            st = next(iter(viewer.clients.values()))
+
+            def target_gap() -> float:
+                # what the page reports looking at, against the followed trunk (display offsets included)
+                base = viewer.kin(viewer.history[-1].qpos)[0][st.world, 1]
+                return float(np.linalg.norm(np.asarray(st.client.camera.look_at) - base))
+
+            wait_until(lambda: target_gap() < 0.15, 30, "the page's camera never looked at its robot")
+            offset = np.asarray(st.client.camera.position) - np.asarray(st.client.camera.look_at)
+            assert np.allclose(offset, [-1.0, -1.4, 0.7], atol=0.1)
+        finally:
+            page.close()
             lab.shutdown()
             viewer.stop()

@@ -256,6 +256,7 @@ def browser_bench(
             for v in np.round(rng.uniform(-0.9, 0.9, changes), 2):
                 timed.append(timed_vx_change(box, lab, world, float(v)))
                 time.sleep(0.1)
+            drive = drive_check(page, lab, world) if run_dir is not None else {}
         finally:
             browser.close()
             viewer.stop()
@@ -282,7 +283,37 @@ def browser_bench(
         "queue_p95_ms": float(np.percentile(queued, 95)),
         "seen_p50_ms": float(np.percentile(seen, 50)),
         "seen_p95_ms": float(np.percentile(seen, 95)),
-    }
+    } | drive
+
+
+def drive_check(page, lab, world: int, hold_s: float = 3.0, within_s: float = 3.0) -> dict:
+    """Hold W for `hold_s` in the page, then let go: the world's measured vx at the end of the hold, and how
+    long after the release it fell under 0.1 m/s (None: not within `within_s`). vx is the trunk's velocimeter,
+    averaged over 0.2 s of wall clock sampled at 50 Hz."""
+    lab.env.command.apply(np.array([world]), "vx", 0.0)  # start from a standstill command
+    page.evaluate("() => document.activeElement && document.activeElement.blur()")
+    time.sleep(2.0)
+    recent: list[float] = []
+
+    def vx_now() -> float:
+        recent.append(float(lab.env.base_lin_vel[world, 0]))
+        del recent[:-10]
+        return float(np.mean(recent))
+
+    page.keyboard.down("w")
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < hold_s:
+        vx_hold = vx_now()
+        time.sleep(0.02)
+    cmd_hold = float(lab.env.command.cmd[world, 0])
+    page.keyboard.up("w")
+    t1, stop = time.perf_counter(), None
+    while time.perf_counter() - t1 < within_s + 2.0:
+        if vx_now() < 0.1 and stop is None:
+            stop = time.perf_counter() - t1
+            break
+        time.sleep(0.02)
+    return {"drive_vx_after_hold": vx_hold, "drive_cmd_after_hold": cmd_hold, "drive_stop_s": stop}
 
 
 def print_browser_bench(res: dict) -> None:
@@ -292,3 +323,9 @@ def print_browser_bench(res: dict) -> None:
         f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
         f"p95 {res['queue_p95_ms']:.0f} ms)"
     )
+    if "drive_vx_after_hold" in res:
+        stop = res["drive_stop_s"]
+        print(
+            f"holding W 3 s: vx actual {res['drive_vx_after_hold']:.2f} m/s (command {res['drive_cmd_after_hold']:.2f});"
+            f" after the release it fell under 0.1 m/s in {'never' if stop is None else f'{stop:.1f} s'}"
+        )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 import plotly.graph_objects as go
@@ -92,30 +93,58 @@ class Plots:
             )
         self.units: np.ndarray | None = None
 
-    def update(self, history: deque[Frame], k: int) -> None:
-        frames = list(history)
-        # at most MAX_POINTS per series: a software-rendered page redraws every chart on each update
-        frames = frames[:: max(1, int(np.ceil(len(frames) / MAX_POINTS)))]
-        if len(frames) < 2:
+    def update(self, series: PlotSeries | None, k: int) -> None:
+        if series is None:
             return
-        t = np.array([f.t for f in frames])
-        rew = [np.array([f.rewards.get(n, 0.0) for f in frames]) for n in self.reward_names]
-        self.charts["rewards"].data = (t, *rew)
-        cmd = np.stack([f.command[k, :VELOCITY_COLUMNS] for f in frames])
-        vel = np.stack([f.velocity[k] for f in frames])
+        t = series.t
+        self.charts["rewards"].data = (t, *series.rewards)
+        cmd, vel = series.cmd[:, k], series.vel[:, k]
         self.charts["tracking"].data = (
             t,
             *(x for j in range(VELOCITY_COLUMNS) for x in (cmd[:, j], vel[:, j])),
         )
-        tau = np.stack([f.torques[k] for f in frames])
+        tau = series.tau[:, k]
         for leg, joints in zip(self.legs, self.leg_joints, strict=True):
             self.charts[leg].data = (t, *(tau[:, j] for j in joints))
-        lat = [f.latents[k] for f in frames if f.latents is not None]
-        if len(lat) == len(frames):
-            lat = np.stack(lat)
+        if series.latents is not None:
+            lat = series.latents[:, k]
             if self.units is None or self.units.max() >= lat.shape[1]:
                 self.units = pick_units(lat, NUM_LATENT)
             self.charts["latents"].data = (t, *(lat[:, u] for u in self.units))
+
+
+@dataclass
+class PlotSeries:
+    """What every page's charts draw, stacked once per panel tick for all shown worlds: eight pages cost
+    one pass over the history, not eight."""
+
+    t: np.ndarray
+    """(T,) sim time [s]"""
+    rewards: list[np.ndarray]
+    cmd: np.ndarray
+    """(T, K, 3)"""
+    vel: np.ndarray
+    tau: np.ndarray
+    """(T, K, J)"""
+    latents: np.ndarray | None
+    """(T, K, H), or None while some frame has none"""
+
+    @staticmethod
+    def of(history: deque[Frame], reward_names: list[str]) -> PlotSeries | None:
+        frames = list(history)
+        # at most MAX_POINTS per series: a software-rendered page redraws every chart on each update
+        frames = frames[:: max(1, int(np.ceil(len(frames) / MAX_POINTS)))]
+        if len(frames) < 2:
+            return None
+        lat = [f.latents for f in frames]
+        return PlotSeries(
+            t=np.array([f.t for f in frames]),
+            rewards=[np.array([f.rewards.get(n, 0.0) for f in frames]) for n in reward_names],
+            cmd=np.stack([f.command[:, :VELOCITY_COLUMNS] for f in frames]),
+            vel=np.stack([f.velocity for f in frames]),
+            tau=np.stack([f.torques for f in frames]),
+            latents=None if any(x is None for x in lat) else np.stack(lat),
+        )
 
 
 def pick_units(latents: np.ndarray, n: int) -> np.ndarray:

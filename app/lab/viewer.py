@@ -22,13 +22,14 @@ from pathlib import Path
 import numpy as np
 import viser
 from mjviser import ViserMujocoScene
+from viser import _messages
 
 from ...core.commands import Control, commanded_path
 from ...core.env import yaw_of
 from ...core.frames import Frame, Kinematics, display_offsets
 from .access import Access
 from .display import display_model, setup_scene
-from .panels import Plots, StatusPanel, TsnePanel
+from .panels import Plots, PlotSeries, StatusPanel, TsnePanel
 from .source import Change, FrameSource, clamped
 
 # a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
@@ -80,6 +81,22 @@ def release_freed_memory() -> None:
         trim(0)
 
 
+def follow_camera(client: viser.ClientHandle, look_at: np.ndarray, position: np.ndarray) -> None:
+    """Move a page's camera, 30 times a second per page.
+
+    viser's `camera.look_at` and `camera.position` setters recompute the camera's orientation on the
+    server each time, about 0.6 ms apiece: with eight pages that was 80% of the viewer thread's time (260 ms
+    of CPU per second, measured) and the training thread waited on it. The page reports its camera back
+    after it moves, so the server's copy stays current without that work: send viser's own two messages.
+    """
+    conn = getattr(client, "_websock_connection", None)
+    if conn is None or not hasattr(_messages, "SetCameraLookAtMessage"):  # another viser: the public way
+        client.camera.look_at, client.camera.position = look_at, position
+        return
+    conn.queue_message(_messages.SetCameraLookAtMessage(tuple(map(float, look_at))))
+    conn.queue_message(_messages.SetCameraPositionMessage(tuple(map(float, position))))
+
+
 def free_port(host: str = "127.0.0.1") -> int:
     """A port nobody listens on now (benches and tests start their own lab on it)."""
     with socket.socket() as s:
@@ -111,6 +128,10 @@ class ClientState:
     status: StatusPanel | None = None
     path_handle: object = None
     camera_placed: bool = False
+    camera_offset: np.ndarray = field(default_factory=lambda: np.array([-1.0, -1.4, 0.7]))
+    """camera position minus the followed trunk [m]: ours at first, then the page's own after a user moves it"""
+    camera_seen: float = 0.0
+    """the page's last camera report we took the offset from (viser's update_timestamp)"""
     last_user_change: float = 0.0
     synced: dict = field(default_factory=dict)
     """the source's values as the last refresh wrote them, per label"""
@@ -412,27 +433,34 @@ class Viewer:
                 if len(seg):
                     self.trail_handle.points = seg.astype(np.float32)
                 self.foot_handle.points = np.stack(self.foot_trails).reshape(-1, 3).astype(np.float32)
+            status = series = None
             if plots:
                 status = self.source.status(frame)
                 self.tsne.show(self.source.embedding())
+                series = PlotSeries.of(self.history, self.source.reward_names)
             with self.clients_lock:
                 clients = list(self.clients.values())
             for st in clients:
-                self._show_client(st, frame, xpos, status if plots else None)
+                self._show_client(st, frame, xpos, status, series)
         self.server.flush()
         self.frames_shown += 1
 
-    def _show_client(self, st: ClientState, frame: Frame, xpos: np.ndarray, status) -> None:
+    def _show_client(
+        self, st: ClientState, frame: Frame, xpos: np.ndarray, status, series: PlotSeries | None = None
+    ) -> None:
         k = st.world
         if st.follow:
-            base = xpos[k, 1]
             cam = st.client.camera
-            offset = np.asarray(cam.position) - np.asarray(cam.look_at)
-            if not st.camera_placed or not np.all(np.isfinite(offset)) or np.linalg.norm(offset) < 1e-3:
-                offset = np.array([-1.0, -1.4, 0.7])
-                st.camera_placed = True
-            cam.look_at = base
-            cam.position = base + offset
+            if not st.camera_placed:
+                st.camera_placed, st.camera_seen = True, cam.update_timestamp
+            elif cam.update_timestamp != st.camera_seen:
+                # the page reported its camera: a user's orbit or zoom keeps its offset from then on
+                st.camera_seen = cam.update_timestamp
+                offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+                if np.all(np.isfinite(offset)) and np.linalg.norm(offset) > 1e-3:
+                    st.camera_offset = offset
+            base = xpos[k, 1]
+            follow_camera(st.client, base, base + st.camera_offset)
         if status is None:
             return
         if st.loading is not None:  # the page has its robots and panels now
@@ -440,7 +468,7 @@ class Viewer:
             st.loading = None
         st.fresh = False
         self._show_paths(st)
-        st.plots.update(self.history, k)
+        st.plots.update(series, k)
         st.status.update(status, st.handles.get("checkpoint"))
         # the sim's values show (a resample, a change applied, a replay's time), but never under a user's edit
         if time.perf_counter() - st.last_user_change > USER_QUIET_S:

@@ -31,6 +31,8 @@ ROLLOUT = PPOCfg().num_steps_per_env
 """env steps per world per PPO iteration"""
 
 GAITS = tuple(g for g in GAIT_NAMES if g != "stand")
+SWITCH_EVERY_S = 2.0
+"""the gait-conditioned policy's switching check changes every world's gait this often [s]"""
 """the quadruped gait set of seed 000 (stand is not a gait to learn)"""
 PERIODS = (0.5, 0.88, 1.26, 1.4)
 AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
@@ -293,6 +295,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     print("evaluating gaits, motion adaption and terrains", flush=True)
     policies = [s for s in specs if s.seed == 0]
     gaits, adaption, terrain, conditioned = {}, {}, {}, {}
+    switch_survival = None
     for s in policies:
         run_dir = runs_root / s.name
         cache = EvalCache(run_dir)
@@ -302,6 +305,14 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
 
         if s.gaits:
             conditioned = {g: ev(f"gait/{g}", target_command(g)) for g in plan.gaits}
+            # every world changes gait every 2 s, through all of the set (issue 18's switching check)
+            switching = cache.get(
+                f"switch/{SWITCH_EVERY_S}",
+                lambda rd=run_dir: evaluate(
+                    rd, target_command("trot"), plan.eval_seconds, plan.eval_envs, switch_every=SWITCH_EVERY_S
+                ),
+            )
+            switch_survival = switching["survival"]
             continue
         cmd = target_command(s.gait)
 
@@ -334,6 +345,8 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "gaits": gaits,
         "adaption": adaption,
         "gait_conditioned": conditioned,
+        "switch_survival": switch_survival,
+        "switch_every_s": SWITCH_EVERY_S,
         "terrain": terrain,
         "terrains": {
             t: {"friction": TERRAINS[t].friction, "roughness_cm": TERRAINS[t].roughness_cm}

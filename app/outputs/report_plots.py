@@ -237,8 +237,9 @@ def write_readme(summary: dict, out: Path) -> None:
             "",
             "## One gait-conditioned policy",
             "",
-            f"One policy for every gait, the gait a command drawn per world ({k * p['steps_per_run'] / 1e6:.2f} M env"
-            " steps); evaluated with every world held at one gait, same commands and targets as above.",
+            f"One policy for every gait ({k * p['steps_per_run'] / 1e6:.2f} M env steps): each world draws its gait"
+            " at a reset and changes it at random times (every 2-8 s), each change blended over one cycle;"
+            " evaluated with every world held at one gait, same commands and targets as above.",
             "",
             "| gait | contact match | survival | vx error | targets |",
             "|---|---|---|---|---|",
@@ -249,6 +250,14 @@ def write_readme(summary: dict, out: Path) -> None:
                 f"| {g} | {_fmt(r['contact_match'])} | {_fmt(r['survival'])} | {_fmt(r['vx_error'])} |"
                 + (" met |" if ok else " **short** |")
             )
+        if summary.get("switch_survival") is not None:
+            sw = summary["switch_survival"]
+            lines += [
+                "",
+                f"Changing every world's gait every {summary.get('switch_every_s', 2.0):g} s through the set "
+                f"(each change blended over one cycle, `leglab eval --gait-switch-every`): survival "
+                f"**{_fmt(sw)}** (target ≥ 0.95: {'met' if sw >= 0.95 else '**short**'}).",
+            ]
     lines += ["", "## Motion adaption (seed 000's factors)", ""]
     lines += [
         "Survival / contact match / vx error; target: survival ≥ 0.9 at period ×0.88, ×1.26 and amplitude ×0.88.",
