@@ -98,6 +98,8 @@ class VelocityCommand:
         """seconds until each world's next gait change (inf: none; gait-conditioned training draws them)"""
         self.resample = True
         """False holds commands fixed (eval, and worlds a user has steered)"""
+        self.within_episodes = True
+        """False draws commands and gaits only at resets (a gait-conditioned run's first stage)"""
         self.held = np.zeros(num_envs, dtype=bool)
         """worlds whose commands a user set; they are never resampled"""
         self.drive_target = np.zeros((num_envs, VELOCITY_COLUMNS), dtype=np.float32)
@@ -137,6 +139,8 @@ class VelocityCommand:
     def tick(self, dt: float) -> None:
         if self.driving.any():
             self._ramp(dt)
+        if not self.within_episodes:
+            return
         self.timer += dt
         self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s), gait=False)
         self.gait_timer -= dt

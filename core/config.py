@@ -34,6 +34,10 @@ class CommandCfg:
     gaits: tuple[str, ...] = ()
     """gaits drawn per world at each reset and at random times within an episode, which makes the policy
     gait-conditioned (the gait is in its observation); empty keeps every world on `EnvCfg.gait`"""
+    changes_from_steps: int = 8_000_000
+    """a gait-conditioned run keeps each world's gait and command for its whole episode (drawn at a reset)
+    until the run holds this many env steps; the gait changes and command resamples within episodes start
+    after. With them from the start, no multi-gait run here learned to walk (reports/gaits/NOTES.md)"""
     gait_change_s: tuple[float, float] = (2.0, 8.0)
     """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
     a change moves the legs to the new gait over one cycle (core.gaits.GaitBlend)"""

@@ -180,11 +180,21 @@ class Trainer:
         (self.run_dir / "config.json").write_text(self.config_text)
         if self.curriculum is not None:  # after config.json, which keeps the task's own ranges
             self.curriculum.update(self.steps_done(self.runner.current_learning_iteration))
+        self._stage_changes(self.steps_done(self.runner.current_learning_iteration))
         self.latents = LatentTap(self.env.num_envs)
         self.latents.attach(self.runner.alg.actor)
         self._progress_warned = False
         self.listeners.append(self._write_progress)
         self._hook_logger()
+
+    def _stage_changes(self, steps: int) -> bool:
+        """A gait-conditioned run draws gaits and commands only at resets until `changes_from_steps`; True
+        when changes within episodes start now."""
+        c, cmd = self.env.cfg.commands, self.env.command
+        on = not c.gaits or steps >= c.changes_from_steps
+        started = on and not cmd.within_episodes
+        cmd.within_episodes = on
+        return started
 
     def steps_done(self, iterations: int) -> int:
         """Env steps after `iterations` completed iterations (resume-safe: counted from iteration numbers)."""
@@ -251,6 +261,8 @@ class Trainer:
         self.last_stats = stats
         for f in self.listeners:
             f(stats)
+        if self._stage_changes(self.steps_done(it + 1)) and not self.quiet:
+            print("\ngaits and commands now change within episodes too", flush=True)
         if self.curriculum is not None and self.curriculum.update(self.steps_done(it + 1)) and not self.quiet:
             print(f"\ncurriculum: stage {self.curriculum.cfg.stages[self.curriculum.stage].name}", flush=True)
         if not self.quiet:

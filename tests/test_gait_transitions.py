@@ -80,3 +80,34 @@ def test_a_reset_takes_its_gait_at_once_and_training_changes_gaits_within_episod
     assert (env.command.gait_idx != first).any()
     assert changed_mid_blend > 0  # the draws within an episode blend
     assert np.all(np.isinf(env.command.gait_timer) | (env.command.gait_timer <= 1.0))
+
+
+def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_first_stage(tmp_path):
+    from leglab.policies.ppo_cfg import PPOCfg
+    from leglab.policies.train import Trainer
+
+    cfg = EnvCfg(num_envs=8, gait="trot", episode_s=60.0)
+    cfg.commands.gaits = ("trot", "pace")
+    cfg.commands.gait_change_s = (0.1, 0.2)
+    cfg.commands.resample_s = 0.1
+    ppo = PPOCfg(num_steps_per_env=8)
+    cfg.commands.changes_from_steps = 2 * 8 * 8  # after two iterations
+    trainer = Trainer(cfg, ppo, tmp_path / "run", quiet=True)
+    env = trainer.env
+    assert not env.command.within_episodes
+    gait, cmd = env.command.gait_idx.copy(), env.command.values.copy()
+    zero = torch.zeros(8, env.num_actions)
+    for _ in range(20):  # 0.4 s: without the stage, every world would have drawn again
+        env.step(zero)
+    kept = ~env.terminated & (env.episode_length_buf.numpy() >= 20)
+    assert np.array_equal(env.command.gait_idx[kept], gait[kept]) and np.allclose(
+        env.command.values[kept], cmd[kept]
+    )
+    trainer.run(iterations=2)
+    assert env.command.within_episodes  # the run now holds 128 env steps
+    gait = env.command.gait_idx.copy()
+    for _ in range(20):
+        env.step(zero)
+    assert (env.command.gait_idx != gait).any()
+    single = EnvCfg(num_envs=2)  # a one-gait run resamples its commands from the start, as before
+    assert Trainer(single, ppo, tmp_path / "one", quiet=True).env.command.within_episodes

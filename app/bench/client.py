@@ -32,7 +32,8 @@ class PageClient:
         """GUI label → uuid, from the GUI messages seen so far"""
         self.notifications: list[str] = []
         self.closed = threading.Event()
-        self._decode = decode
+        self.decode = decode
+        """read the GUI messages (labels, notifications); a page that only drains sets it False"""
         self._zstd = zstandard.ZstdDecompressor()
         self.send(
             {
@@ -71,7 +72,7 @@ class PageClient:
             for raw in self.ws:
                 self.messages += 1
                 self.bytes += len(raw)
-                if self._decode and isinstance(raw, bytes):
+                if self.decode and isinstance(raw, bytes):
                     self._read(raw)
         except Exception:
             pass

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import tempfile
 import time
 from pathlib import Path
@@ -131,41 +132,71 @@ def run_bench(
 
 
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1) -> tuple[float, dict]:
-    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to `clients` headless pages, each
-    with its own selected world (so each gets its own plots and paths, as tabs of a class would)."""
+    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to `clients` headless pages.
+
+    The pages run in their own process, as a browser's tabs would (reading eight pages' messages in the
+    lab's process would bill the lab for the pages' work), and each picks its own world, so each gets its
+    own plots and paths.
+    """
     from ..lab.live import Lab
     from ..lab.viewer import Viewer, free_port
-    from .client import PageClient
 
+    ctx = multiprocessing.get_context("spawn")
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
         viewer.start()
-        # pages register as a page would (the viewer streams only to those)
-        pages = [PageClient(viewer.url, decode=clients > 1) for _ in range(clients)]
+        ready, go, stop, out = ctx.Event(), ctx.Event(), ctx.Event(), ctx.Queue()
+        pages = ctx.Process(
+            target=_pages, args=(viewer.url, clients, shown, ready, go, stop, out), daemon=True
+        )
+        pages.start()
         try:
-            if clients > 1:
-                for i, page in enumerate(pages):
-                    page.wait_for("world")
-                    page.set_value("world", i % shown)
+            if not ready.wait(120):
+                raise RuntimeError("the headless pages never connected")
             time.sleep(1.0)
             lab.trainer.quiet = True
             lab.trainer.run(iterations=1)
-            f0, b0, t0 = viewer.frames_shown, sum(p.bytes for p in pages), time.perf_counter()
+            f0, t0 = viewer.frames_shown, time.perf_counter()
+            go.set()
             lab.trainer.run(iterations=iterations)
             dt = time.perf_counter() - t0
-            received = sum(p.bytes for p in pages) - b0
-            info = {
-                "viewer_fps": (viewer.frames_shown - f0) / dt,
-                "client_mb_per_s": received / 1e6 / dt / clients,
-                "pages_alive": sum(not p.closed.is_set() for p in pages),
-            }
+            fps = (viewer.frames_shown - f0) / dt
+            registered = len(viewer.clients)
         finally:
-            for page in pages:
-                page.close()
+            go.set()
+            stop.set()
+            pages.join(timeout=30)
             viewer.stop()
             lab.shutdown()
+        received, alive = out.get(timeout=10) if pages.exitcode == 0 else (float("nan"), 0)
+        info = {
+            "viewer_fps": fps,
+            "client_mb_per_s": received / 1e6 / dt / clients,
+            "pages_alive": alive,
+            "pages_registered": registered,
+        }
         return iterations * lab.trainer.ppo.num_steps_per_env * cfg.num_envs / dt, info
+
+
+def _pages(url: str, n: int, shown: int, ready, go, stop, out) -> None:
+    """The pages' process: open `n`, each on world i mod `shown`; from `go` to `stop`, count what arrives."""
+    from .client import PageClient
+
+    pages = [PageClient(url) for _ in range(n)]
+    for i, page in enumerate(pages):
+        page.wait_for("world", timeout=120)
+        if i:  # world 0 is every page's default
+            page.set_value("world", i % shown)
+    for page in pages:
+        page.decode = False  # from here on the pages only drain what arrives, as the one-page figure did
+    ready.set()
+    go.wait()
+    b0 = sum(p.bytes for p in pages)
+    stop.wait()
+    out.put((sum(p.bytes for p in pages) - b0, sum(not p.closed.is_set() for p in pages)))
+    for page in pages:
+        page.close()
 
 
 def print_bench(res: dict) -> None:
