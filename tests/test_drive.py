@@ -97,7 +97,6 @@ def test_holding_w_drives_the_selected_world_and_the_slider_shows_it(drive_page)
     lab, _, page = drive_page
     world, other = (int(w) for w in lab.stream.worlds[:2])
     cmd = lab.env.command
-    before = float(cmd.cmd[other, 0])
     page.keyboard.down("w")
     wait_until(lambda: cmd.cmd[world, 0] > 0.3, 20, "holding W never drove vx above 0.3")
     wait_until(
@@ -107,7 +106,8 @@ def test_holding_w_drives_the_selected_world_and_the_slider_shows_it(drive_page)
     wait_until(
         lambda: cmd.cmd[world, 0] == 0.0 and not cmd.driving[world], 20, "releasing W never stopped it"
     )
-    assert cmd.held[world] and cmd.cmd[other, 0] == before, "only the selected world is driven"
+    # only the selected world is driven (the other one's commands still resample: it is not held)
+    assert cmd.held[world] and not cmd.held[other] and not cmd.driving[other]
     page.keyboard.down("q")  # yaw left, positive
     wait_until(lambda: cmd.cmd[world, 2] > 0.2, 20, "Q never turned it")
     page.keyboard.up("q")

@@ -44,6 +44,9 @@ TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
 STATIC = Path(__file__).resolve().parents[2] / "static"
 """the page-side code the lab serves"""
+CAMERA_SETTLE_S = 3.0
+"""a page that just loaded still reports viser's initial camera (offset 3, 3, 3) for a moment after the
+lab first placed it; its reports count as a user's orbit only after this long [s]"""
 USER_QUIET_S = 1.0
 """a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
 
@@ -131,6 +134,8 @@ class ClientState:
     camera_offset: np.ndarray = field(default_factory=lambda: np.array([-1.0, -1.4, 0.7]))
     """camera position minus the followed trunk [m]: ours at first, then the page's own after a user moves it"""
     camera_seen: float = 0.0
+    camera_settled: float = 0.0
+    """wall time [s] from which the page's camera reports are taken as its user's"""
     """the page's last camera report we took the offset from (viser's update_timestamp)"""
     last_user_change: float = 0.0
     synced: dict = field(default_factory=dict)
@@ -453,7 +458,8 @@ class Viewer:
             cam = st.client.camera
             if not st.camera_placed:
                 st.camera_placed, st.camera_seen = True, cam.update_timestamp
-            elif cam.update_timestamp != st.camera_seen:
+                st.camera_settled = time.time() + CAMERA_SETTLE_S
+            elif cam.update_timestamp != st.camera_seen and cam.update_timestamp > st.camera_settled:
                 # the page reported its camera: a user's orbit or zoom keeps its offset from then on
                 st.camera_seen = cam.update_timestamp
                 offset = np.asarray(cam.position) - np.asarray(cam.look_at)
