@@ -136,3 +136,17 @@ def toy() -> RobotCfg:
             swing_dirs=(1.0, -2.0),
         )
     )
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """Debian's chromium, headless, driven by playwright (skipped where either is missing)."""
+    from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env
+
+    sync_api = pytest.importorskip("playwright.sync_api")
+    if not os.path.exists(CHROMIUM):
+        pytest.skip("Debian chromium is not installed (apt install chromium)")
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
+        yield b
+        b.close()

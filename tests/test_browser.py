@@ -9,7 +9,6 @@ import pytest
 
 from leglab.app.bench.browser import (
     CHROMIUM,
-    FLAGS,
     FPS_JS,
     RENDERER_JS,
     chromium_env,
@@ -44,18 +43,6 @@ LABELS = [
     "checkpoint",
     "camera follow",
 ]
-
-
-@pytest.fixture(scope="module")
-def browser():
-    import os
-
-    if not os.path.exists(CHROMIUM):
-        pytest.skip("Debian chromium is not installed (apt install chromium)")
-    with playwright.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """The lab's pages, second round: eight at once, a page told what the lab does before its first frame, and
 plots whose time axes are seconds of sim time."""
 
-import os
+import contextlib
 import re
 import tempfile
 import time
@@ -9,7 +9,6 @@ import time
 import numpy as np
 import pytest
 
-from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.live import Lab
 from leglab.app.lab.viewer import Viewer, free_port
@@ -17,7 +16,7 @@ from leglab.core.config import EnvCfg
 from leglab.policies.ppo_cfg import PPOCfg
 
 pytestmark = pytest.mark.slow
-playwright = pytest.importorskip("playwright.sync_api")
+pytest.importorskip("playwright.sync_api")
 
 # every string the page's 2D canvases draw (uPlot draws its axis values with fillText)
 RECORD_TEXT = """
@@ -79,88 +78,68 @@ def test_eight_pages_each_get_frames_and_their_own_world_and_leaving_together_br
         viewer.stop()
 
 
-@pytest.fixture(scope="module")
-def browser():
-    if not os.path.exists(CHROMIUM):
-        pytest.skip("Debian chromium is not installed (apt install chromium)")
-    with playwright.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
-        yield b
-        b.close()
-
-
-def test_a_page_hears_what_the_lab_is_doing_before_its_first_frame(browser):
+@contextlib.contextmanager
+def page_on_lab(browser, init_script: str | None = None, start: bool = True, height: int = 700):
+    """A small training lab (its sim thread started unless `start` is False) and a page open on it."""
     with tempfile.TemporaryDirectory() as tmp:
         lab, viewer = small_lab(tmp)
-        viewer.start()  # the sim thread has not started: no frame exists
-        page = browser.new_page(viewport={"width": 1100, "height": 700})
-        try:
-            page.goto(viewer.url)
-            notice = page.get_by_text("leglab is starting this page")
-            notice.wait_for(timeout=30_000)
-            assert "training" in page.inner_text("body") and "robots appear" in page.inner_text("body")
+        if start:
             lab.start()
-            notice.wait_for(state="detached", timeout=30_000)
-            assert viewer.frames_shown > 0
-        finally:
-            page.close()
-            lab.shutdown()
-            viewer.stop()
-
-
-def test_plot_time_axes_print_seconds_not_dates(browser):
-    with tempfile.TemporaryDirectory() as tmp:
-        lab, viewer = small_lab(tmp)
-        lab.start()
         viewer.start()
-        ctx = browser.new_context(viewport={"width": 1100, "height": 900})
-        ctx.add_init_script(RECORD_TEXT)
+        ctx = browser.new_context(viewport={"width": 1100, "height": height})
+        if init_script:
+            ctx.add_init_script(init_script)
         page = ctx.new_page()
         try:
             page.goto(viewer.url)
-            page.get_by_text("vx actual").wait_for(timeout=60_000)
-            page.get_by_text("Plots", exact=True).click()  # the folder starts closed
-            page.get_by_text("commanded vs actual").wait_for(timeout=30_000)
-            wait_until(lambda: lab.stream.step * lab.env.dt > 3.0, 60, "three seconds of sim time")
-            page.evaluate("() => { window.drawnText = []; }")
-            time.sleep(3.0)
-            drawn = page.evaluate("() => window.drawnText")
-            assert "sim time [s]" in drawn
-            dates = [t for t in drawn if re.search(r"\d+/\d+/\d+|[ap]m$|^:\d", t)]
-            assert not dates, f"date-like axis labels: {dates[:5]}"
-            numbers = [float(t) for t in drawn if re.fullmatch(r"-?\d+(\.\d+)?", t)]
-            assert numbers and max(numbers) >= 2.0, drawn[:40]  # seconds of sim time, not 1/1/70
+            yield lab, viewer, page
         finally:
             ctx.close()
             lab.shutdown()
             viewer.stop()
 
 
-def test_a_page_s_camera_follows_its_world_at_the_lab_s_offset(browser):
-    with tempfile.TemporaryDirectory() as tmp:
-        lab, viewer = small_lab(tmp)
+def test_a_page_hears_what_the_lab_is_doing_before_its_first_frame(browser):
+    with page_on_lab(browser, start=False) as (lab, viewer, page):  # no frame exists yet
+        notice = page.get_by_text("leglab is starting this page")
+        notice.wait_for(timeout=30_000)
+        assert "training" in page.inner_text("body") and "robots appear" in page.inner_text("body")
         lab.start()
-        viewer.start()
-        page = browser.new_page(viewport={"width": 1100, "height": 700})
-        try:
-            page.goto(viewer.url)
-            page.get_by_text("vx actual").wait_for(timeout=60_000)
-            wait_until(lambda: len(viewer.clients) == 1, 30, "the page registered")
-            st = next(iter(viewer.clients.values()))
+        notice.wait_for(state="detached", timeout=30_000)
+        assert viewer.frames_shown > 0
 
-            def target_gap() -> float:
-                # what the page reports looking at, against the followed trunk (display offsets included)
-                base = viewer.kin(viewer.history[-1].qpos)[0][st.world, 1]
-                return float(np.linalg.norm(np.asarray(st.client.camera.look_at) - base))
 
-            # the page's report trails the robot on a loaded machine: near it, not 1.9 m off at the origin
-            gaps = []
-            wait_until(
-                lambda: gaps.append(target_gap()) or gaps[-1] < 0.4, 60, f"camera never followed: {gaps[-5:]}"
-            )
-            offset = np.asarray(st.client.camera.position) - np.asarray(st.client.camera.look_at)
-            assert np.allclose(offset, [-1.0, -1.4, 0.7], atol=0.2), offset
-        finally:
-            page.close()
-            lab.shutdown()
-            viewer.stop()
+def test_plot_time_axes_print_seconds_not_dates(browser):
+    with page_on_lab(browser, RECORD_TEXT, height=900) as (lab, _, page):
+        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.get_by_text("Plots", exact=True).click()  # the folder starts closed
+        page.get_by_text("commanded vs actual").wait_for(timeout=30_000)
+        wait_until(lambda: lab.stream.step * lab.env.dt > 3.0, 60, "three seconds of sim time")
+        page.evaluate("() => { window.drawnText = []; }")
+        time.sleep(3.0)
+        drawn = page.evaluate("() => window.drawnText")
+        assert "sim time [s]" in drawn
+        dates = [t for t in drawn if re.search(r"\d+/\d+/\d+|[ap]m$|^:\d", t)]
+        assert not dates, f"date-like axis labels: {dates[:5]}"
+        numbers = [float(t) for t in drawn if re.fullmatch(r"-?\d+(\.\d+)?", t)]
+        assert numbers and max(numbers) >= 2.0, drawn[:40]  # seconds of sim time, not 1/1/70
+
+
+def test_a_page_s_camera_follows_its_world_at_the_lab_s_offset(browser):
+    with page_on_lab(browser) as (_, viewer, page):
+        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        wait_until(lambda: len(viewer.clients) == 1, 30, "the page registered")
+        st = next(iter(viewer.clients.values()))
+
+        def target_gap() -> float:
+            # what the page reports looking at, against the followed trunk (display offsets included)
+            base = viewer.kin(viewer.history[-1].qpos)[0][st.world, 1]
+            return float(np.linalg.norm(np.asarray(st.client.camera.look_at) - base))
+
+        # the page's report trails the robot on a loaded machine: near it, not 1.9 m off at the origin
+        gaps = []
+        wait_until(
+            lambda: gaps.append(target_gap()) or gaps[-1] < 0.4, 60, f"camera never followed: {gaps[-5:]}"
+        )
+        offset = np.asarray(st.client.camera.position) - np.asarray(st.client.camera.look_at)
+        assert np.allclose(offset, [-1.0, -1.4, 0.7], atol=0.2), offset
