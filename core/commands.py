@@ -118,7 +118,7 @@ class VelocityCommand:
         """Draw new commands for worlds `ids`: at a reset (`gait`: the gait too) or a resample."""
         if ids.size == 0:
             return
-        ids = ids[~self.held[ids]] if self.resample else ids[:0]
+        ids = self._drawable(ids)
         c, r, k = self.cfg, self.rng, ids.size
         for j, f in enumerate(COMMANDS):  # column by column, in table order (the draws' order is fixed)
             self.values[ids, j] = r.uniform(*getattr(c, f.name), k)
@@ -127,6 +127,10 @@ class VelocityCommand:
         if gait:
             self.change_gait(ids)
         self.timer[ids] = 0.0
+
+    def _drawable(self, ids: np.ndarray) -> np.ndarray:
+        """The worlds of `ids` whose commands may be drawn: none while held (eval), never a user's."""
+        return ids[~self.held[ids]] if self.resample else ids[:0]
 
     def change_gait(self, ids: np.ndarray) -> None:
         """A gait-conditioned run's worlds `ids` draw a gait, and when they will next change it."""
@@ -146,7 +150,7 @@ class VelocityCommand:
         self.gait_timer -= dt
         due = np.flatnonzero(self.gait_timer <= 0.0)
         if due.size:
-            due = due[~self.held[due]] if self.resample else due[:0]
+            due = self._drawable(due)
             self.gait_timer[due] = np.inf
             self.change_gait(due)
 
@@ -218,6 +222,8 @@ class VelocityCommand:
             return "driven (keys or gamepad); all held"
         if self.held[world] or not self.resample:
             return "held: all set here, none drawn"
+        if not self.within_episodes:
+            return "drawn at each reset"
         return f"drawn: new ones in {max(self.cfg.resample_s - float(self.timer[world]), 0.0):.0f} s"
 
     def _range(self, f: CommandField) -> tuple[float, float]:

@@ -170,14 +170,16 @@ class GaitBlend:
     def update(self, gait_idx: np.ndarray) -> None:
         """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
         new = np.flatnonzero((gait_idx != self.target) | self._snap)
-        if new.size:
-            fo, fd, fg = self._from
-            fo[new], fd[new], fg[new] = self.offsets[new], self.duty[new], self.gain[new]
-            self.target[new] = gait_idx[new]
-            snap = self._snap[new]
-            self.progress[new] = np.where(snap, 1.0, 0.0)
-            self._snap[new] = False
         fo, fd, fg = self._from
+        if new.size:
+            self.target[new] = gait_idx[new]
+            fo[new], fd[new], fg[new] = self.offsets[new], self.duty[new], self.gain[new]
+            # a world that reset has no "from": it starts on its gait
+            snap = new[self._snap[new]]
+            g = self.target[snap]
+            fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
+            self.progress[new] = np.where(self._snap[new], 1.0, 0.0)
+            self._snap[new] = False
         g = self.target
         to_off, to_duty, to_gain = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
         # a swingless gait has no duty of its own: blend the duty only between gaits that swing
@@ -188,11 +190,6 @@ class GaitBlend:
         self.offsets = np.mod(fo + delta * s[:, None], 1.0).astype(np.float32)
         self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
-        # a world that reset this step has no "from": it starts on its gait
-        if new.size:
-            done = new[snap]
-            self.offsets[done], self.gain[done] = to_off[done], to_gain[done]
-            self.duty[done] = self.table_duty[g[done]]
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:
         """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down

@@ -95,6 +95,7 @@ def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_fir
     trainer = Trainer(cfg, ppo, tmp_path / "run", quiet=True)
     env = trainer.env
     assert not env.command.within_episodes
+    assert env.command.describe(0) == "drawn at each reset"  # what the page says meanwhile
     gait, cmd = env.command.gait_idx.copy(), env.command.values.copy()
     zero = torch.zeros(8, env.num_actions)
     for _ in range(20):  # 0.4 s: without the stage, every world would have drawn again

@@ -309,7 +309,7 @@ def drive_check(page, lab, world: int, hold_s: float = 3.0, within_s: float = 3.
     page.keyboard.up("w")
     t1, stop = time.perf_counter(), None
     while time.perf_counter() - t1 < within_s + 2.0:
-        if vx_now() < 0.1 and stop is None:
+        if vx_now() < 0.1:
             stop = time.perf_counter() - t1
             break
         time.sleep(0.02)

@@ -134,9 +134,8 @@ class ClientState:
     camera_offset: np.ndarray = field(default_factory=lambda: np.array([-1.0, -1.4, 0.7]))
     """camera position minus the followed trunk [m]: ours at first, then the page's own after a user moves it"""
     camera_seen: float = 0.0
-    camera_settled: float = 0.0
-    """wall time [s] from which the page's camera reports are taken as its user's"""
-    """the page's last camera report we took the offset from (viser's update_timestamp)"""
+    """wall time [s] of the page's last camera report taken (viser's update_timestamp); at placement,
+    CAMERA_SETTLE_S ahead, so the page's reports count as its user's only from then on"""
     last_user_change: float = 0.0
     synced: dict = field(default_factory=dict)
     """the source's values as the last refresh wrote them, per label"""
@@ -457,9 +456,8 @@ class Viewer:
         if st.follow:
             cam = st.client.camera
             if not st.camera_placed:
-                st.camera_placed, st.camera_seen = True, cam.update_timestamp
-                st.camera_settled = time.time() + CAMERA_SETTLE_S
-            elif cam.update_timestamp != st.camera_seen and cam.update_timestamp > st.camera_settled:
+                st.camera_placed, st.camera_seen = True, time.time() + CAMERA_SETTLE_S
+            elif cam.update_timestamp > st.camera_seen:
                 # the page reported its camera: a user's orbit or zoom keeps its offset from then on
                 st.camera_seen = cam.update_timestamp
                 offset = np.asarray(cam.position) - np.asarray(cam.look_at)
