@@ -57,6 +57,12 @@ class ActionCfg:
     """per-gait overrides of `period` [s] (why step has its own: reports/gaits/NOTES.md)"""
     amplitude: float = 0.25
     """nominal feedforward thigh flexion at peak swing [rad]"""
+    stride: float = 0.0
+    """gain of the stride the feedforward carries (core.stride): 1 sweeps each stance foot back at the
+    commanded body velocity, 0 leaves the lift alone"""
+    phase_lead: float = 0.0
+    """the feedforward (lift and stride) runs this many cycles ahead of the contact schedule, covering the
+    PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early)"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (off by default: reports/gaits/NOTES.md)"""

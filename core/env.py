@@ -22,6 +22,7 @@ from .observations import ACTOR_TERMS, PRIVILEGED_TERMS, ObsLayout
 from .rewards import build_terms
 from .sim import BatchSim, build_model, mujoco_id
 from .state import TaskState
+from .stride import StrideMap
 from .terrain import get_terrain
 
 
@@ -79,6 +80,7 @@ class VelocityEnv(VecEnv):
             if self.needs_feet
             else None
         )
+        self.stride = StrideMap(m, self.robot, self.sim.qpos0, self.foot_site_ids)
 
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)
@@ -150,10 +152,17 @@ class VelocityEnv(VecEnv):
         self.phase = gaits.leg_phases(self.clock, b.offsets)
         self.duty = b.duty
         self.desired_contacts = b.desired_contact(self.phase)
-        amp = self.cfg.action.amplitude * self.command.amplitude_scale * b.gain
-        self.lift = gaits.swing_lift(self.phase, self.duty, self.cfg.action.swing_lead) * amp[:, None]
+        a = self.cfg.action
+        amp = a.amplitude * self.command.amplitude_scale * b.gain
+        # the reference runs ahead of the schedule it is judged by, so PD-driven feet meet it on time
+        ref_phase = np.mod(self.phase + a.phase_lead, 1.0) if a.phase_lead else self.phase
+        self.lift = gaits.swing_lift(ref_phase, self.duty, a.swing_lead) * amp[:, None]
         """each foot's reference lift, as swing-joint flexion [rad] (the imitation reference reads it)"""
         self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)
+        if a.stride:
+            self.a_ff += self.stride.offsets(
+                ref_phase, self.duty, self.period, self.command.cmd, b.gain * a.stride
+            )
 
     def joint_targets(self, u: np.ndarray) -> np.ndarray:
         """Map the policy output u (N, joints) to PD targets; sets `feedback`, the learned part [rad]."""

@@ -118,6 +118,17 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "trained": list(cfg.commands.gaits) or [cfg.gait],
             "amplitude": float(cfg.action.amplitude),
             "swing_lead": float(cfg.action.swing_lead),
+            "phase_lead": float(cfg.action.phase_lead),
+            "stride": {
+                "gain": float(cfg.action.stride),
+                "feet": [_floats(f) for f in env.stride.feet],
+                "joints": [_floats(r) for r in env.stride.joints],
+                "profile": "linear_stance_cosine_swing",
+                "formula": "phase below is the feedforward's, (phase + phase_lead) mod 1; with stance_s = period[gait] period_scale duty[gait] gain, each leg's stride "
+                "length_x = (vx - yaw feet[leg][1]) stance_s and length_y = (vy + yaw feet[leg][0]) stance_s; "
+                "p = 0.5 - phase/duty while phase < duty, else -0.5 + (1 - cos(pi (phase - duty)/(1 - duty)))/2 "
+                "(0 when duty is 1); feedforward += [p length_x for each leg, p length_y for each leg] @ joints",
+            },
             "clock": "clock += control_dt / (period[gait] period_scale) after each step, mod 1; "
             "phase[leg] = (clock + offsets[gait][leg]) mod 1; stance while phase < duty[gait]",
             "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "

@@ -83,13 +83,33 @@ class Controller:
     def desired_contacts(self) -> np.ndarray:
         return self.phase < self.duty
 
+    @property
+    def ff_phase(self) -> np.ndarray:
+        """The feedforward's phase: `phase_lead` cycles ahead of the schedule (absent in older contracts: 0)."""
+        return np.mod(self.phase + self.meta["gaits"].get("phase_lead", 0.0), 1.0)
+
     def feedforward(self) -> np.ndarray:
-        lead = self.meta["gaits"]["swing_lead"]
+        lead, ph = self.meta["gaits"]["swing_lead"], self.ff_phase
         start = self.duty - lead if self.duty < 1.0 else 1.0
-        s = np.clip((self.phase - start) / max(1.0 - start, 1e-6), 0.0, 1.0)
-        lift = np.where(self.phase >= start, np.sqrt(np.sin(np.pi * s)), 0.0)
+        s = np.clip((ph - start) / max(1.0 - start, 1e-6), 0.0, 1.0)
+        lift = np.where(ph >= start, np.sqrt(np.sin(np.pi * s)), 0.0)
         lift *= self.meta["gaits"]["amplitude"] * self.command["amplitude_scale"]
-        return lift[self.leg_of_joint] * self.joint_dirs
+        return lift[self.leg_of_joint] * self.joint_dirs + self.stride()
+
+    def stride(self) -> np.ndarray:
+        st = self.meta["gaits"].get("stride") or {"gain": 0.0}  # a contract from before strides has none
+        if not st["gain"] or self.duty >= 1.0:
+            return np.zeros(len(self.names))
+        if st["profile"] != "linear_stance_cosine_swing":
+            raise MetadataError(f"gaits.stride.profile {st['profile']!r} is not known here")
+        feet, c = np.array(st["feet"], np.float64), self.command
+        stance_s = self.period * c["period_scale"] * self.duty * st["gain"]
+        length_x = (c["vx"] - c["yaw"] * feet[:, 1]) * stance_s
+        length_y = (c["vy"] + c["yaw"] * feet[:, 0]) * stance_s
+        ph = self.ff_phase
+        s = np.clip((ph - self.duty) / (1.0 - self.duty), 0.0, 1.0)
+        p = np.where(ph < self.duty, 0.5 - ph / self.duty, -0.5 + 0.5 * (1.0 - np.cos(np.pi * s)))
+        return np.concatenate([p * length_x, p * length_y]) @ np.array(st["joints"], np.float64)
 
     def advance(self) -> None:
         dt = self.meta["control"]["control_dt"]

@@ -122,6 +122,10 @@ class IterationStats:
     extras: dict = field(default_factory=dict)
     stage: int = 0
     """the curriculum stage (1, 2, …), or 0 without a curriculum"""
+    collect_s: float = 0.0
+    """wall time of this iteration's rollout (policy + env steps) [s]"""
+    learn_s: float = 0.0
+    """wall time of this iteration's PPO update (returns + epochs) [s]"""
 
     def as_status(self) -> dict[str, float]:
         """The numbers a frame carries as its training status (and a recording keeps)."""
@@ -237,12 +241,13 @@ class Trainer:
                 # not None: rsl_rl only saves checkpoints while it has a writer
                 logger.writer = _NullWriter()
                 original(learn_time=learn_time, **args, **kw)
-            self._after_iteration(it, collect_time + learn_time, logger, kw.get("loss_dict") or {})
+            self._after_iteration(it, collect_time, learn_time, logger, kw.get("loss_dict") or {})
 
         logger.log = log
 
-    def _after_iteration(self, it: int, iter_time: float, logger, loss_dict: dict) -> None:
+    def _after_iteration(self, it: int, collect_s: float, learn_s: float, logger, loss_dict: dict) -> None:
         n = self.ppo.num_steps_per_env * self.env.num_envs
+        iter_time = collect_s + learn_s
         self.total_steps += n
         elapsed = time.perf_counter() - self.t0
         done_it = it - self.start_it + 1
@@ -257,6 +262,7 @@ class Trainer:
         length = statistics.mean(logger.lenbuffer) if logger.lenbuffer else float("nan")
         stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
         stats.extras["loss_dict"] = loss_dict
+        stats.collect_s, stats.learn_s = collect_s, learn_s
         stats.stage = self.curriculum.stage + 1 if self.curriculum is not None else 0
         self.last_stats = stats
         for f in self.listeners:

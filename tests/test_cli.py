@@ -140,3 +140,13 @@ def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny
     assert 0.0 <= res["switch_survival"] <= 1.0
     bad = run("eval", "--run-dir", str(tiny_run), "--gait-switch-every", "0")
     assert bad.returncode == 2 and "--gait-switch-every must be positive" in bad.stderr
+
+
+def test_bench_splits_an_iteration_into_rollout_and_update(capsys):
+    """The figures the PPO-loop ratio is read from: a rollout that holds at least the physics, an update,
+    and the ceiling that update leaves, which no measured ratio can pass."""
+    assert main(["bench", "--num-envs", "32", "--seconds", "0.3", "--iterations", "2", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert res["collect_s_per_it"] > 0 and res["update_s_per_it"] > 0
+    assert 0 < res["update_share"] < 1
+    assert res["train_ratio"] <= res["ratio_ceiling_with_this_update"] * 1.1

@@ -20,6 +20,12 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     assert set(s["steps_to_target"]["inl"]) == {"trot", "pace"}
     assert "trot" in s["steps_to_target"]["mimic"] and "trot" in s["steps_to_target"]["bc_curriculum"]
     assert {"ratio", "target_ratio"} <= set(s["inl_vs_iml"]) or "note" in s["inl_vs_iml"]
+    # the gait target beside the speed one, in the same shape
+    assert {m: set(g) for m, g in s["steps_to_gait_target"].items()} == {
+        m: set(g) for m, g in s["steps_to_target"].items()
+    }
+    assert {"ratio", "target_ratio"} <= set(s["inl_vs_iml_gait"]) or "note" in s["inl_vs_iml_gait"]
+    assert s["gait_target"] == {"vx_error": 0.1, "contact_match": 0.8, "survival": 0.95}
     cols = {f"period×{f}" for f in PERIODS} | {f"amplitude×{f}" for f in AMPLITUDES}
     assert set(s["adaption"]) == {"trot", "pace"}
     for row in s["adaption"].values():
@@ -45,6 +51,7 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]["gaits"]
     assert cond == ["trot", "pace"]
     readme = (out / "README.md").read_text()
+    assert "## INL vs IML on the gait target" in readme
     assert "![learning curves](learning_curves.png)" in readme and "leglab report gaits --quick" in readme
 
     # a second run (an interrupted one, resumed) never retrains a finished run

@@ -64,10 +64,11 @@ def env_sps(cfg: EnvCfg, seconds: float) -> float:
     return n * env.num_envs / dt
 
 
-def train_sps(cfg: EnvCfg, iterations: int, record: bool = False) -> float:
+def train_sps(cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | None = None) -> float:
     """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
+    `parts`, when given, receives the mean seconds per iteration of the rollout and of the update.
     """
     from ...core.recording import fresh_session_path
     from ..lab.live import SHOWN_WORLDS, follow_training, record_session
@@ -81,9 +82,14 @@ def train_sps(cfg: EnvCfg, iterations: int, record: bool = False) -> float:
             )
             follow_training(trainer, stream, recorder)
         trainer.run(iterations=1)
+        times: list[tuple[float, float]] = []
+        trainer.listeners.append(lambda s: times.append((s.collect_s, s.learn_s)))
         t0 = time.perf_counter()
         trainer.run(iterations=iterations)
         dt = time.perf_counter() - t0
+        if parts is not None and times:
+            parts["collect_s_per_it"] = float(np.mean([c for c, _ in times]))
+            parts["update_s_per_it"] = float(np.mean([u for _, u in times]))
         if recorder is not None:
             recorder.close()
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
@@ -105,7 +111,9 @@ def run_bench(
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds)
     env = env_sps(cfg, seconds)
-    train = train_sps(cfg, iterations)
+    parts: dict = {}
+    train = train_sps(cfg, iterations, parts=parts)
+    per_it = PPOCfg().num_steps_per_env * num_envs
     res = {
         "limit_sps": lim,
         "env_sps": env,
@@ -114,6 +122,11 @@ def run_bench(
         "limit_standing_sps": standing,
         "env_ratio": env / lim,
         "train_ratio": train / lim,
+        **parts,
+        # the physics of one iteration at the limit, and what the update alone leaves of the ratio
+        "physics_s_per_it": per_it / lim,
+        "update_share": parts["update_s_per_it"] / (per_it / train),
+        "ratio_ceiling_with_this_update": (per_it / lim) / (per_it / lim + parts["update_s_per_it"]),
     }
     if record:
         res["record_train_sps"] = train_sps(cfg, iterations, record=True)
@@ -206,6 +219,12 @@ def print_bench(res: dict) -> None:
     )
     print(f"env step      : {res['env_sps']:10.0f} env steps/s  ({res['env_sps'] / lim:.2f} × limit)")
     print(f"PPO loop      : {res['train_sps']:10.0f} env steps/s  ({res['train_sps'] / lim:.2f} × limit)")
+    print(
+        f"  per iteration: rollout {res['collect_s_per_it']:.3f} s (physics at the limit"
+        f" {res['physics_s_per_it']:.3f} s), update {res['update_s_per_it']:.3f} s"
+        f" ({100 * res['update_share']:.0f} %); with this update the ratio cannot pass"
+        f" {res['ratio_ceiling_with_this_update']:.2f}"
+    )
     if "record_train_sps" in res:
         r = res["record_train_sps"]
         print(f"PPO + record  : {r:10.0f} env steps/s  ({res['record_ratio']:.2f} × PPO alone)")

@@ -39,6 +39,9 @@ AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 """seed 000's motion-adaption factors"""
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
 TARGET_VX_ERROR = 0.1
+TARGET_CONTACT_MATCH = 0.8
+TARGET_SURVIVAL = 0.95
+"""the gait target: the instructed gait (contact match) at the commanded speed (vx error), standing up"""
 BC_CURRICULUM_STEPS = 65e6
 
 
@@ -237,9 +240,27 @@ def _brief(r: dict) -> dict:
     return {k: (None if r[k] is None or not np.isfinite(r[k]) else round(float(r[k]), 4)) for k in keys}
 
 
-def steps_to_target(curve: list[dict]) -> int | None:
+def meets_speed(p: dict) -> bool:
+    """The speed-only target: vx error ≤ 0.1 m/s under the gait's command."""
+    return p["vx_error"] is not None and p["vx_error"] <= TARGET_VX_ERROR
+
+
+def meets_gait(p: dict) -> bool:
+    """The gait target: the speed target and the instructed gait (contact match ≥ 0.8), survival ≥ 0.95."""
+    cm, surv = p.get("contact_match"), p.get("survival")
+    return (
+        meets_speed(p)
+        and cm is not None
+        and cm >= TARGET_CONTACT_MATCH
+        and surv is not None
+        and surv >= TARGET_SURVIVAL
+    )
+
+
+def steps_to_target(curve: list[dict], target=meets_speed) -> int | None:
+    """Env steps at the first checkpoint that meets `target`, or None when none does."""
     for p in curve:
-        if p["vx_error"] is not None and p["vx_error"] <= TARGET_VX_ERROR:
+        if target(p):
             return p["env_steps"]
     return None
 
@@ -282,15 +303,18 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     progress = {s.name: read_progress(runs_root / s.name) for s in specs}
 
     per_seed: dict[str, dict[str, list]] = {}
+    per_seed_gait: dict[str, dict[str, list]] = {}
     for s in specs:
         if s.gaits:
             continue
-        per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(curves[s.name]))
-    summary_steps = {
-        m: {g: (None if None in v else float(np.mean(v))) for g, v in gs.items()}
-        for m, gs in per_seed.items()
-    }
+        c = curves[s.name]
+        per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(c))
+        per_seed_gait.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(c, meets_gait))
     comparison = compare(per_seed, plan)
+    comparison_gait = compare(per_seed_gait, plan)
+    gait_why = why_not_faster(
+        comparison_gait, {s.method: curves[s.name] for s in specs if not s.gaits and s.gait == "trot"}
+    )
 
     print("evaluating gaits, motion adaption and terrains", flush=True)
     policies = [s for s in specs if s.seed == 0]
@@ -339,9 +363,18 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "train_wall_s": round(sum(_done(runs_root / sp.name).get("wall_s", 0.0) for sp in specs), 1),
         "plan": asdict(plan) | {"steps_per_run": plan.steps_per_run},
         "target": {"vx_error": TARGET_VX_ERROR, "vx": 0.5, "step_gait_vx": 0.0},
-        "steps_to_target": summary_steps,
+        "gait_target": {
+            "vx_error": TARGET_VX_ERROR,
+            "contact_match": TARGET_CONTACT_MATCH,
+            "survival": TARGET_SURVIVAL,
+        },
+        "steps_to_target": mean_steps(per_seed),
         "steps_to_target_per_seed": per_seed,
         "inl_vs_iml": comparison,
+        "steps_to_gait_target": mean_steps(per_seed_gait),
+        "steps_to_gait_target_per_seed": per_seed_gait,
+        "inl_vs_iml_gait": comparison_gait,
+        "gait_target_why": gait_why,
         "gaits": gaits,
         "adaption": adaption,
         "gait_conditioned": conditioned,
@@ -366,6 +399,38 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     return summary
 
 
+def why_not_faster(comparison: dict, last_curves: dict[str, list[dict]]) -> str:
+    """Why INL is not 3× faster under the gait target, from the numbers: who reached it when, and where the
+    others' speed and gait ended (`last_curves`: one trot curve per method, the last seed's)."""
+    if comparison.get("met"):
+        return ""
+    parts = []
+    for m, curve in last_curves.items():
+        if not curve:
+            continue
+        end = curve[-1]
+        best_cm = max((p["contact_match"] or 0.0) for p in curve)
+        parts.append(
+            f"{m}: at {end['env_steps'] / 1e6:.2f} M steps vx error {end['vx_error']}, contact match"
+            f" {end['contact_match']} (best {best_cm:.2f})"
+        )
+    head = comparison.get("note") or (
+        f"the better IML baseline ({comparison['best_iml']}) needed {comparison['best_iml_steps'] / 1e6:.2f} M"
+        f" steps against INL's {comparison['inl_steps'] / 1e6:.2f} M"
+        if comparison.get("ratio") is not None
+        else "no ratio"
+    )
+    return f"{head[0].upper()}{head[1:]}. Where each method's last trot run ended: " + "; ".join(parts) + "."
+
+
+def mean_steps(per_seed: dict[str, dict[str, list]]) -> dict[str, dict[str, float | None]]:
+    """{method: {gait: mean steps to target}}; None where a seed never got there (it is "> budget")."""
+    return {
+        m: {g: (None if None in v else float(np.mean(v))) for g, v in gs.items()}
+        for m, gs in per_seed.items()
+    }
+
+
 def _done(run_dir: Path) -> dict:
     try:
         return json.loads((run_dir / "done.json").read_text())
@@ -378,8 +443,9 @@ def _with(cmd: EvalCommand, **kw) -> EvalCommand:
 
 
 def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
-    """INL's env steps to target on trot vs the better IML baseline's; a baseline that never got there
-    counts as the full budget, which makes the ratio a lower bound."""
+    """INL's env steps to a target on trot vs the better IML baseline's, from `per_seed` ({method: {gait:
+    [steps or None per seed]}}, for either target); a baseline that never got there counts as the full
+    budget, which makes the ratio a lower bound."""
 
     def mean_steps(m: str) -> tuple[float | None, bool]:
         v = per_seed.get(m, {}).get("trot")

@@ -36,7 +36,9 @@ def _band(ax, x, ys, method):
 
 
 def learning_curves(summary: dict, progress: dict, path: Path) -> None:
-    fig, (ax_r, ax_v) = plt.subplots(1, 2, figsize=(12, 4.5))
+    """Reward, vx error and contact match over env steps on trot, mean ± std over seeds per method: the
+    speed target alone can be met without the gait, so the gait's own measure sits beside it."""
+    fig, (ax_r, ax_v, ax_c) = plt.subplots(1, 3, figsize=(17, 4.5))
     for m in summary["plan"]["methods"]:
         names = [n for n in summary["curves"] if n.startswith(f"{m}_trot_s")]
         rows = [progress[n] for n in names if progress.get(n)]
@@ -47,14 +49,23 @@ def learning_curves(summary: dict, progress: dict, path: Path) -> None:
         if curves:
             k = min(len(c) for c in curves)
             x = [p["env_steps"] for p in curves[0][:k]]
-            ys = [[np.nan if p["vx_error"] is None else p["vx_error"] for p in c[:k]] for c in curves]
-            _band(ax_v, x, ys, m)
+            for ax, key in ((ax_v, "vx_error"), (ax_c, "contact_match")):
+                ys = [[np.nan if p.get(key) is None else p[key] for p in c[:k]] for c in curves]
+                _band(ax, x, ys, m)
+    gt = summary.get("gait_target", {})
     ax_v.axhline(summary["target"]["vx_error"], color="k", ls="--", lw=1, label="target 0.1 m/s")
+    ax_c.axhline(gt.get("contact_match", 0.8), color="k", ls="--", lw=1, label="target 0.8")
     ax_r.set(
         xlabel="env steps", ylabel="mean episode reward (each method's own reward)", title="trot: reward"
     )
     ax_v.set(xlabel="env steps", ylabel="|vx − 0.5| [m/s]", title="trot: vx error at 0.5 m/s", ylim=(0, None))
-    for ax in (ax_r, ax_v):
+    ax_c.set(
+        xlabel="env steps",
+        ylabel="fraction of steps with every foot as scheduled",
+        title="trot: contact match with the instructed gait",
+        ylim=(0, 1),
+    )
+    for ax in (ax_r, ax_v, ax_c):
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
     _save(fig, path)
@@ -124,9 +135,9 @@ def _num(v) -> float:
     return np.nan if v is None else float(v)
 
 
-def _fmt(v, digits: int = 3) -> str:
+def _fmt(v, digits: int = 3, budget: float | None = None) -> str:
     if v is None:
-        return "–"
+        return f"> {budget / 1e6:.2f} M (budget)" if budget else "–"
     if isinstance(v, float) and abs(v) >= 1e4:
         return f"{v / 1e6:.2f} M"
     return f"{v:.{digits}f}" if isinstance(v, float) else str(v)
@@ -146,6 +157,36 @@ def _gait_overrides() -> str:
         f" Per-gait reward weights (`RewardCfg.gait_weights`, trot keeps gait_contact {base:g}): {weights}."
         f" Nominal periods: {cfg.action.period:g} s, except {periods} (`ActionCfg.gait_periods`)."
     )
+
+
+def _ratio_lines(c: dict) -> list[str]:
+    """The README's sentence on one `inl_vs_iml*` comparison."""
+    lines: list[str] = []
+    if c.get("note"):
+        lines += ["", f"Ratio: not measured, {c['note']}."]
+    if c.get("ratio") is not None:
+        bound = (
+            " (a lower bound: the baseline never reached the target, counted as the full budget)"
+            if c["ratio_is_lower_bound"]
+            else ""
+        )
+        verdict = "met" if c["met"] else "**not met**"
+        lines += [
+            "",
+            f"Ratio, better IML baseline ({c['best_iml']}) / INL: **{c['ratio']}×**{bound}. Target ≥ 3×: {verdict}.",
+        ]
+        if "ratio_vs_inl_fixed_start" in c:
+            reached = (
+                ""
+                if c["inl_fixed_start_reached_every_seed"]
+                else " (a seed that never got there counts as the full budget)"
+            )
+            lines += [
+                "",
+                f"Control: INL under seed 001's fixed-command start needed {_fmt(c['inl_fixed_start_steps'])} steps (mean)"
+                f"{reached}; the better IML baseline / this INL: **{c['ratio_vs_inl_fixed_start']}×**.",
+            ]
+    return lines
 
 
 def write_readme(summary: dict, out: Path) -> None:
@@ -189,29 +230,36 @@ def write_readme(summary: dict, out: Path) -> None:
         if "trot" in gs:
             per = ", ".join(_fmt(None if x is None else float(x)) for x in gs["trot"])
             lines.append(f"| {m} | {_fmt(summary['steps_to_target'][m]['trot'])} | {per} |")
-    if c.get("note"):
-        lines += ["", f"Ratio: not measured, {c['note']}."]
-    if c.get("ratio") is not None:
-        bound = (
-            " (a lower bound: the baseline never reached the target, counted as the full budget)"
-            if c["ratio_is_lower_bound"]
-            else ""
-        )
-        verdict = "met" if c["met"] else "**not met**"
+    lines += _ratio_lines(c)
+    g = summary.get("inl_vs_iml_gait")
+    if g is not None:
+        gt = summary["gait_target"]
         lines += [
             "",
-            f"Ratio, better IML baseline ({c['best_iml']}) / INL: **{c['ratio']}×**{bound}. Target ≥ 3×: {verdict}.",
+            "## INL vs IML on the gait target",
+            "",
+            f"Seed 000's claim is about learning the instructed motion: env steps until vx error ≤ {gt['vx_error']:g}"
+            f" m/s **and** contact match ≥ {gt['contact_match']:g} (every foot on the trot schedule), survival ≥"
+            f" {gt['survival']:g}, at the same checkpoints. > budget = not reached within the run's budget.",
+            "",
+            "| method | steps to gait target (mean) | per seed | steps to speed target (mean) |",
+            "|---|---|---|---|",
         ]
-        if "ratio_vs_inl_fixed_start" in c:
-            reached = (
-                ""
-                if c["inl_fixed_start_reached_every_seed"]
-                else " (a seed that never got there counts as the full budget)"
-            )
+        for m, gs in summary["steps_to_gait_target_per_seed"].items():
+            if "trot" in gs:
+                budget = p["steps_per_run"] * (
+                    p.get("iml_factor", 1) if m in ("mimic", "bc_curriculum") else 1
+                )
+                per = ", ".join(_fmt(None if x is None else float(x), budget=budget) for x in gs["trot"])
+                lines.append(
+                    f"| {m} | {_fmt(summary['steps_to_gait_target'][m]['trot'], budget=budget)} | {per} |"
+                    f" {_fmt(summary['steps_to_target'][m]['trot'], budget=budget)} |"
+                )
+        lines += _ratio_lines(g)
+        if not g.get("met"):
             lines += [
                 "",
-                f"Control: INL under seed 001's fixed-command start needed {_fmt(c['inl_fixed_start_steps'])} steps (mean)"
-                f"{reached}; the better IML baseline / this INL: **{c['ratio_vs_inl_fixed_start']}×**.",
+                f"INL is not ≥ 3× faster under the gait target. {summary.get('gait_target_why', '')}".rstrip(),
             ]
     lines += ["", "![learning curves](learning_curves.png)", "", "## The gait set (INL, seed 0)", ""]
     lines += [
