@@ -502,6 +502,8 @@ class Report:
     """only these methods: inl, mimic, bc_curriculum, inl_fixed_start"""
     iml_factor: int = 1
     """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
+    iml_seeds: int | None = None
+    """seeds per IML baseline (default: --seeds); fewer fit their longer runs into one session"""
     gait_factor: int | None = None
     """train the gaits other than trot this many times trot's iterations (default 2; --quick 1)"""
     conditioned_factor: int | None = None
@@ -521,6 +523,7 @@ class Report:
             self.iml_factor,
             self.gait_factor,
             self.conditioned_factor,
+            self.iml_seeds,
         )
         runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
         run_report(plan, self.out, runs, command_line(ARGV), self.quick)

@@ -55,14 +55,17 @@ class ActionCfg:
     """nominal gait period T [s] (2 Hz)"""
     gait_periods: dict[str, float] = field(default_factory=lambda: {"step": 0.8})
     """per-gait overrides of `period` [s] (why step has its own: reports/gaits/NOTES.md)"""
-    amplitude: float = 0.25
-    """nominal feedforward thigh flexion at peak swing [rad]"""
-    stride: float = 0.0
+    amplitude: float = 0.35
+    """nominal feedforward thigh flexion at peak swing [rad] (0.25 before issue 19: a higher swing keeps the
+    feet off the ground for the scheduled time, contact match 0.72 → 0.84 on trot)"""
+    stride: float = 1.0
     """gain of the stride the feedforward carries (core.stride): 1 sweeps each stance foot back at the
-    commanded body velocity, 0 leaves the lift alone"""
-    phase_lead: float = 0.0
+    commanded body velocity, 0 leaves the lift alone (before issue 19: the trot met its speed target in
+    0.75 M env steps with it, not in 2.5 M without)"""
+    phase_lead: float = 0.1
     """the feedforward (lift and stride) runs this many cycles ahead of the contact schedule, covering the
-    PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early)"""
+    PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early;
+    measured on trot, feet left the ground 0.12 cycle late without it)"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (off by default: reports/gaits/NOTES.md)"""
@@ -142,6 +145,12 @@ class EnvCfg:
     """random seed for resets and commands"""
     nthread: int = 0
     """physics threads; 0 uses all cores"""
+    reference_start: bool = False
+    """DeepMimic's reference state initialisation: a world reset in training starts in the reference pose at
+    its random phase, its trunk moving at the commanded velocity (the mimic baseline's)"""
+    reference_termination: float = 0.0
+    """DeepMimic's early termination: end an episode when the joints stray this far from the reference (RMS
+    over joints [rad]); 0 never (the mimic baseline's: 0.5)"""
     commands: CommandCfg = field(default_factory=CommandCfg)
     action: ActionCfg = field(default_factory=ActionCfg)
     rewards: RewardCfg = field(default_factory=RewardCfg)
@@ -180,8 +189,9 @@ class EnvCfg:
     def from_dict(d: dict) -> EnvCfg:
         d = dict(d)
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
-        # a run saved before per-gait periods played every gait at `period`
-        act = ActionCfg(**({"gait_periods": {}} | d.pop("action")))
+        # a run saved before per-gait periods played every gait at `period`; one saved before strides and
+        # phase leads had neither
+        act = ActionCfg(**({"gait_periods": {}, "stride": 0.0, "phase_lead": 0.0} | d.pop("action")))
         rew = d.pop("rewards")
         # a run saved before reward params had its kernels' constants as fields
         old = {  # old field → (its parameter's name, the terms that read it)

@@ -159,10 +159,12 @@ class VelocityEnv(VecEnv):
         self.lift = gaits.swing_lift(ref_phase, self.duty, a.swing_lead) * amp[:, None]
         """each foot's reference lift, as swing-joint flexion [rad] (the imitation reference reads it)"""
         self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)
+        self.stride_feet = None
+        """each foot's planar offset along the reference stride (N, legs, 2) [m], None without a stride"""
         if a.stride:
-            self.a_ff += self.stride.offsets(
-                ref_phase, self.duty, self.period, self.command.cmd, b.gain * a.stride
-            )
+            cmd, gain = self.command.cmd, b.gain * a.stride
+            self.stride_feet = self.stride.foot_offsets(ref_phase, self.duty, self.period, cmd, gain)
+            self.a_ff += self.stride.offsets(self.stride_feet)
 
     def joint_targets(self, u: np.ndarray) -> np.ndarray:
         """Map the policy output u (N, joints) to PD targets; sets `feedback`, the learned part [rad]."""
@@ -217,6 +219,9 @@ class VelocityEnv(VecEnv):
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.cfg.min_height
+        if self.cfg.reference_termination:  # DeepMimic's early termination: strayed from the reference
+            strayed = np.sqrt(np.mean(np.square(self.q0 + self.a_ff - self.q), axis=1))
+            terminated |= strayed > self.cfg.reference_termination
         terminated[unstable] = True
         time_out = self.episode_length_buf.numpy() >= self.max_episode_length
         done = terminated | time_out
@@ -229,6 +234,8 @@ class VelocityEnv(VecEnv):
             self.reset_worlds(ids)
             self.command.sample(ids)
             self._compute_phase()
+            if self.cfg.reference_start:
+                self._start_on_reference(ids)
             self._read_state()
         self._obs = self._observations()
         for listener in self.step_listeners:
@@ -268,6 +275,20 @@ class VelocityEnv(VecEnv):
         self.u[ids] = 0.0
         self.air_time[ids] = 0.0
         self.heading_target[ids] = yaw
+
+    def _start_on_reference(self, ids: np.ndarray) -> None:
+        """DeepMimic's reference state initialisation: worlds `ids` (just reset, at a random phase) start in
+        the reference's joint pose at that phase, the trunk moving at the reference's own velocity, the
+        command (after `_compute_phase`)."""
+        qpos, qvel = self.sim.qpos[ids].copy(), self.sim.qvel[ids].copy()
+        qpos[:, 7:] = np.clip(self.q0 + self.a_ff[ids], self.q_low, self.q_high)
+        c, yaw = self.command.cmd[ids], self.heading_target[ids]
+        qvel[:, 0] = c[:, 0] * np.cos(yaw) - c[:, 1] * np.sin(yaw)
+        qvel[:, 1] = c[:, 0] * np.sin(yaw) + c[:, 1] * np.cos(yaw)
+        qvel[:, 5] = c[:, 2]
+        self.sim.set_state(ids, qpos, qvel)
+        self.sim.ctrl[ids] = qpos[:, 7:]
+        self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
 
     def reset_now(self, ids: np.ndarray) -> TensorDict:
         """Reset worlds `ids` outside a step (a user's Reset, an evaluation's start); return fresh observations."""
@@ -332,7 +353,9 @@ class VelocityEnv(VecEnv):
             )
             if self.needs_feet
             else None,
-            ref_feet_trunk=imitation.reference_feet(self.feet_table, self.lift) if self.needs_feet else None,
+            ref_feet_trunk=imitation.reference_feet(self.feet_table, self.lift, self.stride_feet)
+            if self.needs_feet
+            else None,
             undesired_contacts=self.undesired_contacts,
             base_lin_vel=self.base_lin_vel,
             base_ang_vel=self.base_ang_vel,

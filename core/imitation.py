@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from .state import TaskState
 
 LIFT_GRID = np.linspace(0.0, 1.5, 31, dtype=np.float32)
-"""swing-joint flexions [rad] at which the reference feet are tabulated (4× the nominal amplitude is 1.0)"""
+"""swing-joint flexions [rad] at which the reference feet are tabulated (4× the nominal amplitude is 1.4)"""
 
 
 # -- the reference motion ---------------------------------------------------------------------------
@@ -50,13 +50,17 @@ def reference_feet_table(
     return table
 
 
-def reference_feet(table: np.ndarray, lift: np.ndarray) -> np.ndarray:
-    """Reference foot positions (N, feet, 3) in the trunk frame, from each leg's current reference lift."""
+def reference_feet(table: np.ndarray, lift: np.ndarray, stride: np.ndarray | None = None) -> np.ndarray:
+    """Reference foot positions (N, feet, 3) in the trunk frame, from each leg's current reference lift, moved
+    along the reference stride (N, feet, 2) [m] when the instruction carries one."""
     x = np.clip(lift, LIFT_GRID[0], LIFT_GRID[-1])
     i = np.clip(np.searchsorted(LIFT_GRID, x) - 1, 0, LIFT_GRID.size - 2)
     t = ((x - LIFT_GRID[i]) / (LIFT_GRID[i + 1] - LIFT_GRID[i]))[..., None]
     legs = np.arange(lift.shape[1])[None, :]
-    return (1 - t) * table[i, legs] + t * table[i + 1, legs]
+    feet = (1 - t) * table[i, legs] + t * table[i + 1, legs]
+    if stride is not None:
+        feet[..., :2] += stride
+    return feet
 
 
 def feet_in_trunk(site_xpos: np.ndarray, trunk_pos: np.ndarray, trunk_mat: np.ndarray) -> np.ndarray:
@@ -99,6 +103,10 @@ def mimic_root_vel(s: TaskState) -> np.ndarray:
 
 READS_FEET = {"mimic_end_effector"}
 """the terms that read `TaskState.feet_trunk` and `ref_feet_trunk` (the env computes them only for these)"""
+
+MIMIC_TERMINATION_RAD = 0.5
+"""the mimic baseline's early termination: RMS joint error from the reference [rad] (the joint action's
+own noise at the start of training, 0.25 rad/unit × std 0.5, is a quarter of it)"""
 
 MIMIC_WEIGHTS = {
     # DeepMimic's split (pose 0.65, velocity 0.1, end effector 0.15, root 0.1), with the root velocity

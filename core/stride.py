@@ -54,11 +54,11 @@ class StrideMap:
             self.joints[leg, cols] = inv[:, 0]
             self.joints[legs + leg, cols] = inv[:, 1]
 
-    def offsets(
+    def foot_offsets(
         self, phase: np.ndarray, duty: np.ndarray, period: np.ndarray, cmd: np.ndarray, gain: np.ndarray
     ) -> np.ndarray:
-        """Joint offsets (N, joints) [rad] of the stride for velocity commands `cmd` (N, 3: vx, vy, yaw
-        rate, body frame) at each world's gait `period` [s] and `duty`; `gain` (N,) scales it (0 stands)."""
+        """Each foot's planar offset (N, legs, 2) [m] along its stride for velocity commands `cmd` (N, 3: vx,
+        vy, yaw rate, body frame) at each world's gait `period` [s] and `duty`; `gain` (N,) scales it."""
         x, y = self.feet[:, 0], self.feet[:, 1]
         vx, vy, wz = cmd[:, 0:1], cmd[:, 1:2], cmd[:, 2:3]
         stance_s = (np.asarray(period).reshape(-1, 1) * np.asarray(duty).reshape(-1, 1)) * gain.reshape(-1, 1)
@@ -66,4 +66,8 @@ class StrideMap:
         length_x = (vx - wz * y) * stance_s
         length_y = (vy + wz * x) * stance_s
         p = stride_profile(phase, duty)
-        return (np.concatenate([p * length_x, p * length_y], axis=1) @ self.joints).astype(np.float32)
+        return np.stack([p * length_x, p * length_y], axis=2).astype(np.float32)
+
+    def offsets(self, feet: np.ndarray) -> np.ndarray:
+        """Joint offsets (N, joints) [rad] that move the feet by `feet` (N, legs, 2) [m]."""
+        return (np.concatenate([feet[:, :, 0], feet[:, :, 1]], axis=1) @ self.joints).astype(np.float32)

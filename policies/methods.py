@@ -34,6 +34,9 @@ def configure(method: str, cfg: EnvCfg) -> EnvCfg:
     if method == "mimic":
         cfg.action.kind = "joint"
         cfg.rewards.weights = dict(imitation.MIMIC_WEIGHTS)
+        # what DeepMimic gives imitation: start on the reference, stop when far from it
+        cfg.reference_start = True
+        cfg.reference_termination = imitation.MIMIC_TERMINATION_RAD
     elif method == "bc_curriculum":
         cfg.action.kind = "joint"
         cfg.rewards.weights = dict(imitation.BC_CURRICULUM_WEIGHTS)

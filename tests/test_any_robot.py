@@ -9,7 +9,7 @@ from leglab.app.lab.live import follow_training, record_session
 from leglab.app.lab.replay import ReplaySource
 from leglab.app.lab.viewer import Viewer, free_port
 from leglab.app.outputs.render import render_recording
-from leglab.core.config import EnvCfg
+from leglab.core.config import ActionCfg, EnvCfg
 from leglab.core.env import VelocityEnv
 from leglab.core.recording import fresh_session_path, read_recording
 from leglab.policies.evaluate import EvalCommand, evaluate
@@ -19,7 +19,8 @@ from leglab.robots import register_robot
 
 
 def test_the_toy_biped_has_its_own_counts(toy):
-    env = VelocityEnv(EnvCfg(robot="toy_biped", gait="walk", num_envs=4))
+    # the lift's own joint pattern, without the stride the feedforward adds to it by default
+    env = VelocityEnv(EnvCfg(robot="toy_biped", gait="walk", num_envs=4, action=ActionCfg(stride=0.0)))
     assert env.num_actions == 4 and env.gait_names == ("stand", "step", "walk", "hop")
     assert env.phase.shape == (4, 2) and env.contacts.shape == (4, 2) and env.a_ff.shape == (4, 4)
     # the walk alternates the legs, and each leg's feedforward lifts its own hip and folds its own knee

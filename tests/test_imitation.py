@@ -12,9 +12,11 @@ from leglab.policies.policy import build_actor
 from leglab.policies.ppo_cfg import PPOCfg
 
 
-@pytest.fixture
-def mimic_env():
-    return VelocityEnv(configure("mimic", EnvCfg(num_envs=8, seed=3)))
+@pytest.fixture(params=[0.0, 1.0], ids=["no-stride", "stride"])
+def mimic_env(request):
+    cfg = EnvCfg(num_envs=8, seed=3)
+    cfg.action.stride = request.param
+    return VelocityEnv(configure("mimic", cfg))
 
 
 def _pose_at_reference(env: VelocityEnv) -> None:
@@ -30,9 +32,13 @@ def test_mimic_pose_and_feet_terms_peak_on_the_reference(mimic_env):
     env._compute_phase()
     _pose_at_reference(env)
     assert env.lift.max() > 0.1  # some feet are up
-    np.testing.assert_allclose(env.state.feet_trunk, env.state.ref_feet_trunk, atol=2e-3)
+    # the stride's joint offsets follow its straight foot path to first order (the Jacobian at the default
+    # pose): at the ends of a long stride, on a lifted leg, the foot is up to 4 cm off it
+    tol = 2e-3 if env.stride_feet is None else 0.04
+    assert env.stride_feet is None or np.abs(env.stride_feet).max() > 0.02
+    np.testing.assert_allclose(env.state.feet_trunk, env.state.ref_feet_trunk, atol=tol)
     assert imitation.mimic_joint_pos(env.state) == pytest.approx(np.ones(8), abs=1e-5)
-    assert imitation.mimic_end_effector(env.state).min() > 0.99
+    assert imitation.mimic_end_effector(env.state).min() > (0.99 if env.stride_feet is None else 0.8)
     # off the reference, both fall
     qpos = env.sim.qpos.copy()
     qpos[:, 8::3] += 0.3
@@ -40,6 +46,28 @@ def test_mimic_pose_and_feet_terms_peak_on_the_reference(mimic_env):
     env._read_state()
     assert imitation.mimic_joint_pos(env.state).max() < 0.5
     assert imitation.mimic_end_effector(env.state).max() < 0.95
+
+
+def test_mimic_starts_on_the_reference_and_ends_when_it_strays(mimic_env):
+    """DeepMimic's two devices: a reset world starts in the reference pose moving at the command, and an
+    episode ends when the joints stray 0.5 rad (RMS) from the reference."""
+    env = mimic_env
+    assert env.cfg.reference_start and env.cfg.reference_termination == imitation.MIMIC_TERMINATION_RAD
+    env.sim.qpos[0, 2] = 0.05  # world 0 has fallen: it resets in this step
+    env.step(torch.zeros(8, env.num_actions))
+    assert env.terminated[0] and env.episode_length_buf[0] == 0
+    np.testing.assert_allclose(env.q[0], np.clip(env.q0 + env.a_ff[0], env.q_low, env.q_high), atol=1e-5)
+    c, yaw = env.cmd[0], env.heading_target[0]
+    want = [c[0] * np.cos(yaw) - c[1] * np.sin(yaw), c[0] * np.sin(yaw) + c[1] * np.cos(yaw)]
+    np.testing.assert_allclose(env.world_lin_vel[0, :2], want, atol=1e-5)
+    # one world pushed ~0.9 rad (RMS) off the reference ends; the others, on it, go on
+    qpos = env.sim.qpos.copy()
+    qpos[:, 7:] = env.q0 + env.a_ff
+    qpos[1, 7:] += np.tile([0.9, 0.9, -0.8], 4)
+    env.sim.set_state(np.arange(8), qpos, np.zeros_like(env.sim.qvel))
+    env.sim.ctrl[:] = qpos[:, 7:]
+    env.step(torch.zeros(8, env.num_actions))
+    assert env.terminated[1] and not env.terminated[2:].any()
 
 
 def test_mimic_root_velocity_is_the_command(mimic_env):

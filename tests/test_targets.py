@@ -1,6 +1,13 @@
 """The report's two targets on hand-made learning curves: speed alone, and the gait at the speed."""
 
-from leglab.app.outputs.report import ReportPlan, compare, meets_gait, steps_to_target, why_not_faster
+from leglab.app.outputs.report import (
+    ReportPlan,
+    compare,
+    meets_gait,
+    plan_runs,
+    steps_to_target,
+    why_not_faster,
+)
 
 
 def point(steps: int, vx: float, cm: float, surv: float = 1.0) -> dict:
@@ -42,3 +49,16 @@ def test_a_baseline_that_never_reaches_the_gait_target_makes_the_ratio_a_lower_b
     assert c["ratio"] is None and "INL did not reach" in c["note"]
     why = why_not_faster(c, {"inl": [point(7200, 0.05, 0.7)], "mimic": [point(72000, 0.3, 0.1)]})
     assert why.startswith("INL did not reach") and "mimic: at 0.07 M steps vx error 0.3" in why
+
+
+def test_fewer_iml_seeds_plan_fewer_baseline_runs_of_the_longer_budget():
+    plan = ReportPlan.make(False, 3, 100, None, ("trot",), ("inl", "mimic", "bc_curriculum"), 8, iml_seeds=1)
+    names = [s.name for s in plan_runs(plan)]
+    assert names == [
+        "inl_trot_s0",
+        "inl_trot_s1",
+        "inl_trot_s2",
+        "mimic_trot_s0_x8",
+        "bc_curriculum_trot_s0_x8",
+    ]
+    assert plan.iterations_of("mimic") == 800 and plan.iterations_of("inl") == 100

@@ -64,6 +64,8 @@ class ReportPlan:
     eval_seconds: float
     iml_factor: int = 1
     """the IML runs train this many times INL's iterations, so that a ratio up to it can be measured"""
+    iml_seeds: int | None = None
+    """seeds per IML baseline on trot (None: `seeds`); fewer fit their longer runs into one session"""
     conditioned_factor: int = 1
     """the gait-conditioned policy (one policy for every gait of the set) trains this many times trot's
     iterations"""
@@ -74,6 +76,9 @@ class ReportPlan:
     @property
     def steps_per_run(self) -> int:
         return self.iterations * ROLLOUT * self.num_envs
+
+    def seeds_of(self, method: str) -> int:
+        return self.iml_seeds if method in IML_METHODS and self.iml_seeds is not None else self.seeds
 
     def iterations_of(self, method: str) -> int:
         return self.iterations * (self.iml_factor if method in IML_METHODS else 1)
@@ -89,6 +94,7 @@ class ReportPlan:
         iml_factor: int = 1,
         gait_factor: int | None = None,
         conditioned_factor: int | None = None,
+        iml_seeds: int | None = None,
     ) -> ReportPlan:
         if quick:
             plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 4.0, 16, 5.0)
@@ -110,6 +116,10 @@ class ReportPlan:
                 raise ValueError(f"--{flag} must be at least 1, got {v}")
         if seeds is not None:
             plan.seeds = seeds
+        if iml_seeds is not None:
+            if iml_seeds <= 0:
+                raise ValueError(f"--iml-seeds must be positive, got {iml_seeds}")
+            plan.iml_seeds = iml_seeds
         if iterations is not None:
             plan.iterations = iterations
             plan.save_interval = max(1, min(plan.save_interval, iterations // 4))
@@ -152,7 +162,7 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
     def spec(m: str, g: str, s: int) -> RunSpec:
         return RunSpec(m, g, s, plan.iterations_of(m), plan.iml_factor if m in IML_METHODS else 1)
 
-    runs = [spec(m, "trot", s) for m in plan.methods for s in range(plan.seeds)]
+    runs = [spec(m, "trot", s) for m in plan.methods for s in range(plan.seeds_of(m))]
     k = plan.gait_factor
     runs += [
         RunSpec("inl", g, 0, plan.iterations * k, k)

@@ -204,7 +204,9 @@ def write_readme(summary: dict, out: Path) -> None:
             else ""
         ),
         f"Each run: {p['iterations']} PPO iterations × {p['num_envs']} worlds = {p['steps_per_run'] / 1e6:.2f} M env steps;"
-        f" {p['seeds']} seed(s) per method on trot, seed 0 for the other gaits."
+        f" {p['seeds']} seed(s) per method on trot"
+        + (f" ({p['iml_seeds']} per IML baseline)" if p.get("iml_seeds") else "")
+        + ", seed 0 for the other gaits."
         + (
             f" The IML baselines train {p['iml_factor']}× as long ({p['iml_factor'] * p['steps_per_run'] / 1e6:.2f} M env steps)."
             if p.get("iml_factor", 1) > 1
