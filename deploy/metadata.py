@@ -270,7 +270,9 @@ def format_table(meta: dict) -> str:
         + ", ".join(
             f"{n} (T {t:g} s, duty {d:g})" for n, t, d in zip(g["names"], g["period"], g["duty"], strict=True)
         ),
-        f"{'':<14} default {g['default']}; trained on {', '.join(g['trained'])}; amplitude {g['amplitude']:g} rad",
+        f"{'':<14} default {g['default']}; trained on {', '.join(g['trained'])}; amplitude {g['amplitude']:g} rad;"
+        f" stride gain {(g.get('stride') or {}).get('gain', 0.0):g}; feedforward {g.get('phase_lead', 0.0):g} cycle"
+        " ahead",
         f"{'commands':<14} "
         + ", ".join(
             f"{n} [{u}] {lo:g}..{hi:g}"
