@@ -159,6 +159,22 @@ def _gait_overrides() -> str:
     )
 
 
+def _steps_rows(summary: dict, key: str, also: str | None = None) -> list[str]:
+    """Table rows of steps to a target on trot per method (`key`: steps_to_target or steps_to_gait_target),
+    a baseline that never got there shown against its budget; `also` adds the other target's mean."""
+    from ...policies.methods import IML_METHODS
+
+    p, rows = summary["plan"], []
+    for m, gs in summary[f"{key}_per_seed"].items():
+        if "trot" not in gs:
+            continue
+        budget = p["steps_per_run"] * (p.get("iml_factor", 1) if m in IML_METHODS else 1)
+        per = ", ".join(_fmt(None if x is None else float(x), budget=budget) for x in gs["trot"])
+        row = f"| {m} | {_fmt(summary[key][m]['trot'], budget=budget)} | {per} |"
+        rows.append(row + (f" {_fmt(summary[also][m]['trot'], budget=budget)} |" if also else ""))
+    return rows
+
+
 def _ratio_lines(c: dict) -> list[str]:
     """The README's sentence on one `inl_vs_iml*` comparison."""
     lines: list[str] = []
@@ -223,15 +239,12 @@ def write_readme(summary: dict, out: Path) -> None:
         "## INL vs IML on trot",
         "",
         "Env steps until the policy's vx error at a 0.5 m/s command falls to ≤ 0.1 m/s (checkpoints evaluated"
-        f" every {p['save_interval']} iterations; – = not reached within the budget).",
+        f" every {p['save_interval']} iterations; > budget = not reached within it).",
         "",
         "| method | steps to target (mean) | per seed |",
         "|---|---|---|",
     ]
-    for m, gs in summary["steps_to_target_per_seed"].items():
-        if "trot" in gs:
-            per = ", ".join(_fmt(None if x is None else float(x)) for x in gs["trot"])
-            lines.append(f"| {m} | {_fmt(summary['steps_to_target'][m]['trot'])} | {per} |")
+    lines += _steps_rows(summary, "steps_to_target")
     lines += _ratio_lines(c)
     g = summary.get("inl_vs_iml_gait")
     if g is not None:
@@ -247,16 +260,7 @@ def write_readme(summary: dict, out: Path) -> None:
             "| method | steps to gait target (mean) | per seed | steps to speed target (mean) |",
             "|---|---|---|---|",
         ]
-        for m, gs in summary["steps_to_gait_target_per_seed"].items():
-            if "trot" in gs:
-                budget = p["steps_per_run"] * (
-                    p.get("iml_factor", 1) if m in ("mimic", "bc_curriculum") else 1
-                )
-                per = ", ".join(_fmt(None if x is None else float(x), budget=budget) for x in gs["trot"])
-                lines.append(
-                    f"| {m} | {_fmt(summary['steps_to_gait_target'][m]['trot'], budget=budget)} | {per} |"
-                    f" {_fmt(summary['steps_to_target'][m]['trot'], budget=budget)} |"
-                )
+        lines += _steps_rows(summary, "steps_to_gait_target", also="steps_to_target")
         lines += _ratio_lines(g)
         if not g.get("met"):
             lines += [
