@@ -1,13 +1,7 @@
 """The report's two targets on hand-made learning curves: speed alone, and the gait at the speed."""
 
-from leglab.app.outputs.report import (
-    ReportPlan,
-    compare,
-    meets_gait,
-    plan_runs,
-    steps_to_target,
-    why_not_faster,
-)
+from leglab.app.outputs.report import ReportPlan, plan_runs
+from leglab.app.outputs.targets import compare, meets_gait, steps_to_target, why_not_faster
 
 
 def point(steps: int, vx: float, cm: float, surv: float = 1.0) -> dict:
@@ -39,13 +33,13 @@ def test_a_baseline_that_never_reaches_the_gait_target_makes_the_ratio_a_lower_b
         "mimic": {"trot": [None, None, None]},
         "bc_curriculum": {"trot": [48000, None, 24000]},
     }
-    c = compare(per_seed, plan)
+    c = compare(per_seed, plan.budget_of)
     assert c["best_iml"] == "bc_curriculum"
     assert c["best_iml_steps"] == (48000 + budget_iml + 24000) / 3
     assert c["ratio_is_lower_bound"] and c["ratio"] == round(c["best_iml_steps"] / 6400, 2)
     assert c["met"] == (c["ratio"] >= 3)
     # INL itself missing it in a seed gives no ratio, and the report says why in words
-    c = compare({"inl": {"trot": [4800, None, 7200]}, "mimic": {"trot": [None] * 3}}, plan)
+    c = compare({"inl": {"trot": [4800, None, 7200]}, "mimic": {"trot": [None] * 3}}, plan.budget_of)
     assert c["ratio"] is None and "INL did not reach" in c["note"]
     why = why_not_faster(c, {"inl": [point(7200, 0.05, 0.7)], "mimic": [point(72000, 0.3, 0.1)]})
     assert why.startswith("INL did not reach") and "mimic: at 0.07 M steps vx error 0.3" in why

@@ -26,6 +26,16 @@ from ...policies.checkpoints import list_checkpoints
 from ...policies.evaluate import EvalCommand, evaluate
 from ...policies.methods import IML_METHODS, METHODS, CurriculumCfg, curriculum_for, get_method
 from ...policies.ppo_cfg import PPOCfg
+from .targets import (
+    TARGET_CONTACT_MATCH,
+    TARGET_SURVIVAL,
+    TARGET_VX_ERROR,
+    compare,
+    mean_steps,
+    meets_gait,
+    steps_to_target,
+    why_not_faster,
+)
 
 ROLLOUT = PPOCfg().num_steps_per_env
 """env steps per world per PPO iteration"""
@@ -38,10 +48,6 @@ PERIODS = (0.5, 0.88, 1.26, 1.4)
 AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 """seed 000's motion-adaption factors"""
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
-TARGET_VX_ERROR = 0.1
-TARGET_CONTACT_MATCH = 0.8
-TARGET_SURVIVAL = 0.95
-"""the gait target: the instructed gait (contact match) at the commanded speed (vx error), standing up"""
 BC_CURRICULUM_STEPS = 65e6
 
 
@@ -82,6 +88,10 @@ class ReportPlan:
 
     def iterations_of(self, method: str) -> int:
         return self.iterations * (self.iml_factor if method in IML_METHODS else 1)
+
+    def budget_of(self, method: str) -> int:
+        """A trot run's budget of `method` [env steps]."""
+        return self.iterations_of(method) * ROLLOUT * self.num_envs
 
     @staticmethod
     def make(
@@ -250,31 +260,6 @@ def _brief(r: dict) -> dict:
     return {k: (None if r[k] is None or not np.isfinite(r[k]) else round(float(r[k]), 4)) for k in keys}
 
 
-def meets_speed(p: dict) -> bool:
-    """The speed-only target: vx error ≤ 0.1 m/s under the gait's command."""
-    return p["vx_error"] is not None and p["vx_error"] <= TARGET_VX_ERROR
-
-
-def meets_gait(p: dict) -> bool:
-    """The gait target: the speed target and the instructed gait (contact match ≥ 0.8), survival ≥ 0.95."""
-    cm, surv = p.get("contact_match"), p.get("survival")
-    return (
-        meets_speed(p)
-        and cm is not None
-        and cm >= TARGET_CONTACT_MATCH
-        and surv is not None
-        and surv >= TARGET_SURVIVAL
-    )
-
-
-def steps_to_target(curve: list[dict], target=meets_speed) -> int | None:
-    """Env steps at the first checkpoint that meets `target`, or None when none does."""
-    for p in curve:
-        if target(p):
-            return p["env_steps"]
-    return None
-
-
 def read_progress(run_dir: Path) -> dict[str, np.ndarray]:
     path = run_dir / "progress.csv"
     if not path.exists():
@@ -320,8 +305,8 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         c = curves[s.name]
         per_seed.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(c))
         per_seed_gait.setdefault(s.method, {}).setdefault(s.gait, []).append(steps_to_target(c, meets_gait))
-    comparison = compare(per_seed, plan)
-    comparison_gait = compare(per_seed_gait, plan)
+    comparison = compare(per_seed, plan.budget_of)
+    comparison_gait = compare(per_seed_gait, plan.budget_of)
     gait_why = why_not_faster(
         comparison_gait, {s.method: curves[s.name] for s in specs if not s.gaits and s.gait == "trot"}
     )
@@ -409,38 +394,6 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     return summary
 
 
-def why_not_faster(comparison: dict, last_curves: dict[str, list[dict]]) -> str:
-    """Why INL is not 3× faster under the gait target, from the numbers: who reached it when, and where the
-    others' speed and gait ended (`last_curves`: one trot curve per method, the last seed's)."""
-    if comparison.get("met"):
-        return ""
-    parts = []
-    for m, curve in last_curves.items():
-        if not curve:
-            continue
-        end = curve[-1]
-        best_cm = max((p["contact_match"] or 0.0) for p in curve)
-        parts.append(
-            f"{m}: at {end['env_steps'] / 1e6:.2f} M steps vx error {end['vx_error']}, contact match"
-            f" {end['contact_match']} (best {best_cm:.2f})"
-        )
-    head = comparison.get("note") or (
-        f"the better IML baseline ({comparison['best_iml']}) needed {comparison['best_iml_steps'] / 1e6:.2f} M"
-        f" steps against INL's {comparison['inl_steps'] / 1e6:.2f} M"
-        if comparison.get("ratio") is not None
-        else "no ratio"
-    )
-    return f"{head[0].upper()}{head[1:]}. Where each method's last trot run ended: " + "; ".join(parts) + "."
-
-
-def mean_steps(per_seed: dict[str, dict[str, list]]) -> dict[str, dict[str, float | None]]:
-    """{method: {gait: mean steps to target}}; None where a seed never got there (it is "> budget")."""
-    return {
-        m: {g: (None if None in v else float(np.mean(v))) for g, v in gs.items()}
-        for m, gs in per_seed.items()
-    }
-
-
 def _done(run_dir: Path) -> dict:
     try:
         return json.loads((run_dir / "done.json").read_text())
@@ -450,49 +403,6 @@ def _done(run_dir: Path) -> dict:
 
 def _with(cmd: EvalCommand, **kw) -> EvalCommand:
     return EvalCommand(**(cmd.__dict__ | kw))
-
-
-def compare(per_seed: dict[str, dict[str, list]], plan: ReportPlan) -> dict:
-    """INL's env steps to a target on trot vs the better IML baseline's, from `per_seed` ({method: {gait:
-    [steps or None per seed]}}, for either target); a baseline that never got there counts as the full
-    budget, which makes the ratio a lower bound."""
-
-    def mean_steps(m: str) -> tuple[float | None, bool]:
-        v = per_seed.get(m, {}).get("trot")
-        if not v:
-            return None, False
-        budget = plan.iterations_of(m) * ROLLOUT * plan.num_envs
-        return float(np.mean([budget if x is None else x for x in v])), None in v
-
-    inl, inl_censored = mean_steps("inl")
-    iml = {m: mean_steps(m) for m in IML_METHODS if m in per_seed}
-    if inl is None or not iml:
-        return {"ratio": None, "note": "needs inl and at least one IML method"}
-    if inl_censored:
-        return {"ratio": None, "note": "INL did not reach the target in every seed within the budget"}
-    best = min(iml, key=lambda m: iml[m][0])
-    ratio = iml[best][0] / inl
-    return {
-        "inl_steps": inl,
-        "best_iml": best,
-        "best_iml_steps": iml[best][0],
-        "ratio": round(ratio, 2),
-        "ratio_is_lower_bound": iml[best][1],
-        "target_ratio": 3.0,
-        "met": ratio >= 3.0,
-    } | _fixed_start(mean_steps("inl_fixed_start"), iml[best][0])
-
-
-def _fixed_start(fixed: tuple[float | None, bool], best_iml: float) -> dict:
-    """INL under seed 001's fixed-command start: the same comparison with the command schedule held equal."""
-    steps, censored = fixed
-    if steps is None:
-        return {}
-    return {
-        "inl_fixed_start_steps": steps,
-        "ratio_vs_inl_fixed_start": round(best_iml / steps, 2),
-        "inl_fixed_start_reached_every_seed": not censored,
-    }
 
 
 def command_line(argv: list[str]) -> str:
