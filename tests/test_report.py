@@ -26,6 +26,7 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     }
     assert {"ratio", "target_ratio"} <= set(s["inl_vs_iml_gait"]) or "note" in s["inl_vs_iml_gait"]
     assert s["gait_target"] == {"vx_error": 0.1, "contact_match": 0.8, "survival": 0.95}
+    assert s["limit_sps"] > 100  # wall times are read beside the machine's speed
     cols = {f"period×{f}" for f in PERIODS} | {f"amplitude×{f}" for f in AMPLITUDES}
     assert set(s["adaption"]) == {"trot", "pace"}
     for row in s["adaption"].values():

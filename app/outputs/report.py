@@ -288,6 +288,12 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     )
     out.mkdir(parents=True, exist_ok=True)
     runs_root.mkdir(parents=True, exist_ok=True)
+    # wall times mean little without the machine's speed: its physics limit, measured now (2 × 2 s)
+    from ..bench.throughput import limit_sps
+
+    act = EnvCfg().action
+    lim = limit_sps("quadruped", plan.num_envs, EnvCfg().decimation, 2.0, bound=act.bound)
+    print(f"  this machine's physics limit: {lim / 1e3:.1f}k env steps/s ({plan.num_envs} worlds)")
     t0 = time.perf_counter()
     for k, spec in enumerate(specs):
         print(f"[{k + 1}/{len(specs)}] {spec.name}", flush=True)
@@ -353,6 +359,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "command": command_line,
         "quick": quick,
         "cores": cores,
+        "limit_sps": round(lim),
         "wall_s": round(time.perf_counter() - t0, 1),
         "trained_now": len(todo),
         "train_wall_s": round(sum(_done(runs_root / sp.name).get("wall_s", 0.0) for sp in specs), 1),

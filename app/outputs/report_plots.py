@@ -210,7 +210,13 @@ def write_readme(summary: dict, out: Path) -> None:
     lines = [
         "# Gaits, motion adaption, INL vs IML (seeds 000 and 001)",
         "",
-        f"Made by `{summary['command']}` on {summary['cores']} CPU cores; its last invocation trained"
+        f"Made by `{summary['command']}` on {summary['cores']} CPU cores"
+        + (
+            f" (physics limit {summary['limit_sps'] / 1e3:.1f}k env steps/s, `leglab bench`'s `limit_sps`)"
+            if summary.get("limit_sps")
+            else ""
+        )
+        + "; its last invocation trained"
         f" {summary.get('trained_now', '?')} run(s) and took {summary['wall_s'] / 60:.1f} min"
         + (" (**quick**: a smoke-sized budget, not a result)." if summary["quick"] else ".")
         + (
