@@ -182,9 +182,15 @@ def steer_first(box, lab, world: int, value: float = 0.0, tries: int = 3) -> Non
 
     A resample of an unsteered world refreshes the page's box; one that lands between typing and Enter
     replaces the typed text (viser re-renders the control), and that change is lost. A person sees it and
-    types again; so does this, at most `tries` times.
+    types again; so does this, at most `tries` times. A world already drawn at `value` shows it in the box,
+    and typing what the box shows changes nothing (viser sends no update): it steps aside first.
     """
     for _ in range(tries):
+        if abs(float(lab.env.command.cmd[world, 0]) - value) < 1e-3:
+            aside = round(value + 0.1, 3)
+            box.fill(str(aside))
+            box.press("Enter")
+            reaches_vx(lab, world, aside, 3.0)
         box.fill(str(value))
         box.press("Enter")
         if reaches_vx(lab, world, value, 3.0) and lab.env.command.held[world]:
