@@ -237,7 +237,7 @@ def write_readme(summary: dict, out: Path) -> None:
         + (
             f" The other gaits train {p['gait_factor']}× as long ({p['gait_factor'] * p['steps_per_run'] / 1e6:.2f} M"
             " env steps)."
-            if p.get("gait_factor", 1) > 1
+            if p.get("gait_factor", 1) > 1 and len(p["gaits"]) > 1
             else ""
         )
         + _gait_overrides(),
