@@ -58,6 +58,7 @@ def test_latest_frame_keeps_only_the_newest():
 
 def test_kinematics_places_the_trunk_at_qpos(env):
     kin = Kinematics(env.sim.model, env.robot.foot_sites)
+    env.reset_now(np.arange(env.num_envs))  # standing, feet under the trunk (earlier tests stepped it)
     q = env.sim.qpos[:3].copy()
     xpos, _, _, feet = kin(q)
     assert np.allclose(xpos[:, 1], q[:, :3])
