@@ -291,8 +291,8 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     # wall times mean little without the machine's speed: its physics limit, measured now (2 × 2 s)
     from ..bench.throughput import limit_sps
 
-    act = EnvCfg().action
-    lim = limit_sps("quadruped", plan.num_envs, EnvCfg().decimation, 2.0, bound=act.bound)
+    task = EnvCfg()
+    lim = limit_sps("quadruped", plan.num_envs, task.decimation, 2.0, bound=task.action.bound)
     print(f"  this machine's physics limit: {lim / 1e3:.1f}k env steps/s ({plan.num_envs} worlds)")
     t0 = time.perf_counter()
     for k, spec in enumerate(specs):
@@ -363,7 +363,8 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "wall_s": round(time.perf_counter() - t0, 1),
         "trained_now": len(todo),
         "train_wall_s": round(sum(_done(runs_root / sp.name).get("wall_s", 0.0) for sp in specs), 1),
-        "plan": asdict(plan) | {"steps_per_run": plan.steps_per_run},
+        "plan": asdict(plan)
+        | {"steps_per_run": plan.steps_per_run, "budget_steps": {m: plan.budget_of(m) for m in plan.methods}},
         "target": {"vx_error": TARGET_VX_ERROR, "vx": 0.5, "step_gait_vx": 0.0},
         "gait_target": {
             "vx_error": TARGET_VX_ERROR,

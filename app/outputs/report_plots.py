@@ -162,13 +162,11 @@ def _gait_overrides() -> str:
 def _steps_rows(summary: dict, key: str, also: str | None = None) -> list[str]:
     """Table rows of steps to a target on trot per method (`key`: steps_to_target or steps_to_gait_target),
     a baseline that never got there shown against its budget; `also` adds the other target's mean."""
-    from ...policies.methods import IML_METHODS
-
-    p, rows = summary["plan"], []
+    rows = []
     for m, gs in summary[f"{key}_per_seed"].items():
         if "trot" not in gs:
             continue
-        budget = p["steps_per_run"] * (p.get("iml_factor", 1) if m in IML_METHODS else 1)
+        budget = summary["plan"]["budget_steps"][m]  # ReportPlan.budget_of
         per = ", ".join(_fmt(None if x is None else float(x), budget=budget) for x in gs["trot"])
         row = f"| {m} | {_fmt(summary[key][m]['trot'], budget=budget)} | {per} |"
         rows.append(row + (f" {_fmt(summary[also][m]['trot'], budget=budget)} |" if also else ""))
