@@ -12,6 +12,7 @@ from typing import Annotated, Literal
 import tyro
 
 from ..core.config import ACTIONS, ActionCfg, EnvCfg
+from ..core.terrain.levels import LevelCfg
 from ..policies.checkpoints import CheckpointError
 from ..policies.evaluate import EvalCommand
 
@@ -30,7 +31,16 @@ class Task:
     action: str = ActionCfg.kind
     """instruction (feedforward + bounded feedback) or joint (baseline)"""
     terrain: str = EnvCfg.terrain
-    """flat, rock, moss, snow, sand or rough"""
+    """flat, rock, moss, snow, sand, rough (presets); a terrain type (slope_up, slope_down, rough, stairs_up,
+    stairs_down, obstacles, waves, gravel, stones) at --level; or grid: the mixed grid with the level
+    curriculum"""
+    level: int | None = None
+    """the level (0-9) of a single terrain type"""
+    dr: bool = False
+    """domain randomization (seed 002's Table 3: friction, restitution, masses, CoM, gains, delay, pushes,
+    sensor noise)"""
+    curriculum: Literal["standard", "fair"] = "standard"
+    """with --terrain grid: the standard level rule, or with its three fixes on (see core.terrain.levels)"""
     num_envs: int = EnvCfg.num_envs
     """parallel worlds"""
     seed: int = EnvCfg.seed
@@ -47,7 +57,11 @@ class Task:
             seed=self.seed,
             action=ActionCfg(kind=self.action),
             terrain=self.terrain,
+            terrain_level=self.level,
         )
+        cfg.dr.enabled = self.dr
+        if self.curriculum == "fair":
+            cfg.curriculum = LevelCfg.fair()
         cfg.commands.gaits = tuple(self.gaits)
         cfg.validate()
         return cfg
@@ -129,7 +143,7 @@ class Eval:
 
     run_dir: Path
     command: Annotated[EvalCommand, tyro.conf.OmitArgPrefixes] = field(default_factory=EvalCommand)
-    """--vx --vy --yaw --period-scale --amplitude-scale --gait --terrain"""
+    """--vx --vy --yaw --period-scale --amplitude-scale --gait --terrain --level --dr"""
     seconds: float = 20.0
     num_envs: int = 64
     gait_switch_every: float | None = None
@@ -139,11 +153,11 @@ class Eval:
     """print one JSON object as the last line"""
 
     def __call__(self) -> None:
-        from ..core.terrain import get_terrain
+        from ..core.terrain import check_terrain
         from ..policies.evaluate import evaluate
 
         if self.command.terrain is not None:
-            get_terrain(self.command.terrain)
+            check_terrain(self.command.terrain, self.command.level)
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
         res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs)
@@ -227,7 +241,7 @@ class Sim2sim:
         if mjcf is None:
             robot = get_robot(meta["robot"]["name"])
             mjcf = robot.mjcf if robot.mjcf else robot.xml
-        cmd = {k: v for k, v in asdict(self.command).items() if k not in ("gait", "terrain")}
+        cmd = {k: v for k, v in asdict(self.command).items() if k not in ("gait", "terrain", "level", "dr")}
         t0 = time.perf_counter()
         res = sim2sim(
             onnx,
@@ -278,6 +292,9 @@ class Bench:
     (viewer<N>_train_sps beside train_sps)"""
     record: bool = False
     """also time training while session.rrd records 16 worlds at every step"""
+    terrain: bool = False
+    """also time the default terrain grid against its own physics limit (terrain_limit_sps), and what domain
+    randomization's per-world fields cost"""
     browser: bool = False
     """only the page figures: frame rate and vx-slider latency in headless chromium, training alongside"""
     run_dir: Path | None = None
@@ -319,6 +336,7 @@ class Bench:
                 self.viewer,
                 self.record,
                 self.clients,
+                self.terrain,
             )
             print_bench(res)
         if self.json:

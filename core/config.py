@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 from .commands import command_field
+from .randomization import DRCfg
+from .terrain.grid import GridCfg
+from .terrain.levels import LevelCfg
 
 ACTIONS = ("instruction", "joint")
 
@@ -140,7 +143,16 @@ class EnvCfg:
     friction: tuple[float, float] = (0.4, 1.25)
     """per-world foot friction range (domain randomisation); a terrain with its own friction overrides it"""
     terrain: str = "flat"
-    """ground (see leglab.core.terrain.TERRAINS)"""
+    """ground: a preset (flat, rock, moss, snow, sand, rough), a terrain type on its own at `terrain_level`, or
+    'grid', the mixed grid of the level curriculum (see leglab.core.terrain)"""
+    terrain_level: int | None = None
+    """the level (0 .. grid.rows − 1) of a single terrain type; None: level 0, and the presets for flat/rough"""
+    grid: GridCfg = field(default_factory=GridCfg)
+    """the terrain grid's shape: levels, columns, type proportions, tile size"""
+    curriculum: LevelCfg = field(default_factory=LevelCfg)
+    """the level curriculum on the grid (terrain 'grid' only)"""
+    dr: DRCfg = field(default_factory=DRCfg)
+    """domain randomization (seed 002's Table 3), off unless dr.enabled"""
     seed: int = 0
     """random seed for resets and commands"""
     nthread: int = 0
@@ -162,7 +174,7 @@ class EnvCfg:
     def validate(self) -> None:
         from ..robots import get_robot
         from .gaits import GAIT_TABLES, get_gait
-        from .terrain import get_terrain
+        from .terrain import check_terrain
 
         legs = get_robot(self.robot).num_feet
         for g in (self.gait, *self.commands.gaits):
@@ -176,7 +188,12 @@ class EnvCfg:
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
         if not self.action.period > 0 or bad:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
-        get_terrain(self.terrain)
+        check_terrain(self.terrain, self.terrain_level)
+        if self.terrain_level is not None and not 0 <= self.terrain_level < self.grid.rows:
+            raise ValueError(f"terrain_level must be in 0..{self.grid.rows - 1}, got {self.terrain_level}")
+        self.grid.validate()
+        self.curriculum.validate()
+        self.dr.validate()
         if self.action.kind not in ACTIONS:
             raise ValueError(f"unknown action {self.action.kind!r}; valid actions: {', '.join(ACTIONS)}")
         if self.num_envs <= 0:
@@ -207,5 +224,9 @@ class EnvCfg:
                 for t in terms:
                     params.setdefault(t, {})[param] = v
         rew = RewardCfg(**rew)
+        # a run saved before the terrain grid and domain randomization had neither
+        grid = GridCfg(**d.pop("grid", {}))
+        levels = LevelCfg(**d.pop("curriculum", {}))
+        dr = DRCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("dr", {}).items()})
         d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
-        return EnvCfg(**d, commands=cmd, action=act, rewards=rew)
+        return EnvCfg(**d, commands=cmd, action=act, rewards=rew, grid=grid, curriculum=levels, dr=dr)

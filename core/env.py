@@ -18,12 +18,19 @@ from ..robots import get_robot
 from . import gaits, imitation
 from .commands import VelocityCommand
 from .config import EnvCfg
-from .observations import ACTOR_TERMS, PRIVILEGED_TERMS, ObsLayout
+from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, ObsLayout
+from .randomization import DomainRandomizer
 from .rewards import build_terms
 from .sim import BatchSim, build_model, mujoco_id
 from .state import TaskState
 from .stride import StrideMap
-from .terrain import get_terrain
+from .terrain import GRID, TerrainCfg, TerrainGrid, get_terrain, is_preset
+from .terrain.levels import LevelCurriculum
+
+FELL_THROUGH_M = 0.3
+"""a trunk this far below the ground under its feet fell through the terrain [m]"""
+LAUNCHED_M_S = 20.0
+"""a trunk faster than this was launched by a terrain edge [m/s]"""
 
 
 def yaw_of(quat: np.ndarray) -> np.ndarray:
@@ -47,8 +54,8 @@ class VelocityEnv(VecEnv):
         self.gait_names = gaits.gait_names_for(self.robot.num_feet)
         """the gaits this robot's leg count has; a gait index points into it"""
         self.rng = np.random.default_rng(cfg.seed)
-        self.terrain = get_terrain(cfg.terrain)
-        self.friction = self.rng.uniform(*cfg.friction, cfg.num_envs).astype(np.float32)
+        self._make_ground()
+        self.friction = self.rng.uniform(*self.friction_range, cfg.num_envs).astype(np.float32)
         self._build_sim()
         self.num_envs = cfg.num_envs
         self.num_actions = self.robot.num_joints
@@ -107,7 +114,9 @@ class VelocityEnv(VecEnv):
         self._compute_phase()
         self._read_state()
         self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
-        self.privileged_obs = ObsLayout(PRIVILEGED_TERMS, self.state)
+        self.privileged_obs = ObsLayout(
+            PRIVILEGED_TERMS + (DR_TERMS if self.dr is not None else ()), self.state
+        )
         """the critic sees the actor's observation, then these"""
         self._obs = self._observations()
 
@@ -116,9 +125,41 @@ class VelocityEnv(VecEnv):
         return self.actor_obs.slice(name)
 
     # -- the gait clock and the feedforward --------------------------------------------------------
+    def _make_ground(self) -> None:
+        """The preset terrain, or the terrain grid (and on 'grid' the level curriculum) of `cfg.terrain`."""
+        cfg, n = self.cfg, self.cfg.num_envs
+        self.grid: TerrainGrid | None = None
+        self.levels: LevelCurriculum | None = None
+        if is_preset(cfg.terrain, cfg.terrain_level):
+            self.terrain = get_terrain(cfg.terrain)
+        else:
+            self.terrain = TerrainCfg(
+                cfg.terrain
+            )  # a name and no friction of its own: the grid is the ground
+            if cfg.terrain == GRID:
+                self.grid = TerrainGrid.curriculum(cfg.grid)
+                self.levels = LevelCurriculum(cfg.curriculum, self.grid, n, self.rng)
+            else:
+                self.grid = TerrainGrid.single(cfg.grid, cfg.terrain, cfg.terrain_level or 0)
+        self.origin = np.zeros((n, 3))
+        """where each world's episode started: its tile's centre on a grid [m]"""
+        self.cmd_dist = np.zeros(n)
+        """the distance this episode's commands asked for so far [m]"""
+        self.track_err = np.zeros(n)
+        """the planar velocity error summed over this episode [m/s · s]"""
+        self.terrain_faults = 0
+        """worlds reset because they fell through the ground or were launched by it"""
+        self.off_map = 0
+        """worlds that walked off the grid"""
+
+    @property
+    def friction_range(self) -> tuple[float, float]:
+        d = self.cfg.dr
+        return tuple(d.friction) if d.enabled and d.friction else tuple(self.cfg.friction)
+
     def _build_sim(self) -> None:
         """(Re)build the batched physics on `self.terrain`; the model's layout never changes with the terrain."""
-        model = build_model(self.robot, self.terrain)
+        model = build_model(self.robot, self.terrain, self.grid)
         self.sim = BatchSim(self.robot, self.cfg.num_envs, self.cfg.decimation, self.cfg.nthread, model)
         if self.terrain.friction is not None:
             self.friction[:] = self.terrain.friction
@@ -126,6 +167,8 @@ class VelocityEnv(VecEnv):
         fr = self.sim.batch.expand("geom_friction")
         for s in self.robot.foot_geoms:
             fr[:, mujoco_id(model, "geom", s), 0] = self.friction
+        self._friction_field = fr
+        self._foot_geom_ids = np.array([mujoco_id(model, "geom", s) for s in self.robot.foot_geoms])
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
         self.trunk_body = int(model.jnt_bodyid[0])
@@ -133,12 +176,17 @@ class VelocityEnv(VecEnv):
         """world positions of the feet (N, feet, 3) [m]"""
         self.foot_vel = np.zeros_like(self.foot_pos)
         """world velocities of the feet over the last env step (N, feet, 3) [m/s]"""
+        self.dr = None
+        if self.cfg.dr.enabled:
+            feet = [mujoco_id(model, "geom", s) for s in self.robot.foot_geoms]
+            floor = [mujoco_id(model, "geom", self.robot.floor_geom)]
+            self.dr = DomainRandomizer(self.cfg.dr, self.sim, feet, floor, self.rng)
 
     def set_terrain(self, name: str) -> None:
         """Move every world onto another terrain (a curriculum stage); all worlds restart."""
-        self.terrain = get_terrain(name)
-        self.cfg.terrain = name
-        self.friction = self.rng.uniform(*self.cfg.friction, self.num_envs).astype(np.float32)
+        self.cfg.terrain, self.cfg.terrain_level = name, None
+        self._make_ground()
+        self.friction = self.rng.uniform(*self.friction_range, self.num_envs).astype(np.float32)
         self._build_sim()
         self.reset_now(np.arange(self.num_envs))
 
@@ -188,8 +236,11 @@ class VelocityEnv(VecEnv):
         u = np.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0)
         self.last_feedback = self.feedback
         self.u = u
-        self.sim.ctrl[:] = self.joint_targets(u)
-        unstable = self.sim.step()
+        self.sim.ctrl[:] = targets = self.joint_targets(u)
+        delayed = None if self.dr is None else self.dr.substep_targets(targets)
+        unstable = self.sim.step(delayed)
+        if self.dr is not None:  # legged_gym's pushes: a kick to the trunk after the physics step
+            self.dr.apply_pushes(self.sim.time)
         foot_pos = self.site_xpos[:, self.foot_site_ids].astype(np.float32)
         self.foot_vel = (foot_pos - self.foot_pos) / self.dt
         self.foot_vel[unstable] = 0.0
@@ -205,6 +256,8 @@ class VelocityEnv(VecEnv):
         self.last_dq = self.dq
         self._compute_phase()
         self._read_state()
+        self.cmd_dist += np.linalg.norm(self.cmd[:, :2], axis=1) * self.dt
+        self.track_err += np.linalg.norm(self.base_lin_vel[:, :2] - self.cmd[:, :2], axis=1) * self.dt
 
         reward = np.zeros(self.num_envs, np.float32)
         self.last_rewards = {}
@@ -219,6 +272,15 @@ class VelocityEnv(VecEnv):
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.cfg.min_height
+        if self.grid is not None:
+            faults = (self.height < -FELL_THROUGH_M) | (
+                np.linalg.norm(self.world_lin_vel, axis=1) > LAUNCHED_M_S
+            )
+            off = ~self.grid.on_grid(self.sim.qpos[:, :2])
+            self.terrain_faults += int(faults.sum())
+            self.off_map += int(off.sum())
+            unstable = np.union1d(unstable, np.flatnonzero(faults))
+            terminated |= faults | off
         if self.cfg.reference_termination:  # DeepMimic's early termination: strayed from the reference
             strayed = np.sqrt(np.mean(np.square(self.q0 + self.a_ff - self.q), axis=1))
             terminated |= strayed > self.cfg.reference_termination
@@ -231,6 +293,8 @@ class VelocityEnv(VecEnv):
         if ids.size:
             self.unstable_count += unstable.size
             extras["episode"] = self._episode_log(ids, unstable.size)
+            if self.levels is not None:
+                self._judge_levels(ids, time_out[ids] & ~terminated[ids])
             self.reset_worlds(ids)
             self.command.sample(ids)
             self._compute_phase()
@@ -251,7 +315,23 @@ class VelocityEnv(VecEnv):
         log["Episode_Termination/time_out"] = float(np.sum(self.time_out[ids] & ~self.terminated[ids]))
         log["Episode_Termination/unstable"] = float(n_unstable)
         log["Metrics/unstable_resets_total"] = float(self.unstable_count)
+        if self.grid is not None:
+            log["Metrics/terrain_faults_total"] = float(self.terrain_faults)
+            log["Metrics/off_map_total"] = float(self.off_map)
+        if self.levels is not None:
+            log["Curriculum/mean_level"] = self.levels.mean_level()
+            for name, v in self.levels.mean_level_by_type().items():
+                log[f"Curriculum/level_{name}"] = v
         return log
+
+    def _judge_levels(self, ids: np.ndarray, timed_out: np.ndarray) -> None:
+        """The level curriculum's verdict on worlds `ids`, whose episodes just ended (before their reset)."""
+        lived = self.episode_length_buf.numpy()[ids] * self.dt
+        walked = np.linalg.norm(self.sim.qpos[ids, :2] - self.origin[ids, :2], axis=1)
+        lv = self.levels
+        asked = lv.commanded(self.cmd_dist[ids], self.cmd[ids, :2], lived, self.cfg.episode_s)
+        err = self.track_err[ids] / np.maximum(lived, self.dt)
+        lv.update(ids, walked, asked, timed_out, err)
 
     # -- state -------------------------------------------------------------------------------------
     def reset_worlds(self, ids: np.ndarray) -> None:
@@ -260,6 +340,15 @@ class VelocityEnv(VecEnv):
             return
         qpos = np.tile(self.sim.qpos0, (k, 1))
         qpos[:, 2] = self.robot.base_height + 0.03 + self.terrain.roughness_cm / 100.0
+        if self.grid is not None:
+            # the start platform of the world's tile, a little off its centre
+            if self.levels is not None:
+                self.origin[ids] = self.levels.origins(ids)
+            else:
+                rows, cols = self.grid.tile_levels.shape
+                self.origin[ids] = self.grid.centres[rows // 2, cols // 2]
+            qpos[:, :2] = self.origin[ids, :2] + self.rng.uniform(-0.3, 0.3, (k, 2))
+            qpos[:, 2] += self.grid.height_at(qpos[:, :2])
         yaw = self.rng.uniform(-np.pi, np.pi, k)
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
         qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
@@ -275,6 +364,13 @@ class VelocityEnv(VecEnv):
         self.u[ids] = 0.0
         self.air_time[ids] = 0.0
         self.heading_target[ids] = yaw
+        self.cmd_dist[ids] = 0.0
+        self.track_err[ids] = 0.0
+        if self.dr is not None:
+            self.friction[ids] = self.rng.uniform(*self.friction_range, k)
+            self._friction_field[ids[:, None], self._foot_geom_ids[None, :], 0] = self.friction[ids, None]
+            self.dr.draw(ids, self.sim.time[ids])
+            self.dr.start_targets(ids, qpos[:, 7:])
 
     def _start_on_reference(self, ids: np.ndarray) -> None:
         """DeepMimic's reference state initialisation: worlds `ids` (just reset, at a random phase) start in
@@ -309,6 +405,9 @@ class VelocityEnv(VecEnv):
         self.q = s.qpos[:, 7:].astype(np.float32)
         self.dq = s.qvel[:, 6:].astype(np.float32)
         self.height = s.qpos[:, 2].astype(np.float32)
+        if self.grid is not None:  # above the ground under the feet (a step under the trunk is not a fall)
+            ground = self.grid.height_at(self.site_xpos[:, self.foot_site_ids, :2]).mean(axis=1)
+            self.height = (s.qpos[:, 2] - ground).astype(np.float32)
         self.projected_gravity = projected_gravity(s.qpos[:, 3:7]).astype(np.float32)
         self.up_z = -self.projected_gravity[:, 2]
         self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)
@@ -366,9 +465,28 @@ class VelocityEnv(VecEnv):
             yaw=self.yaw,
             heading_target=self.heading_target,
             friction=self.friction,
+            dr_params=self.dr.privileged() if self.dr is not None else None,
         )
 
     def _observations(self) -> TensorDict:
-        actor = torch.from_numpy(self.actor_obs.compute(self.state))
-        critic = torch.cat([actor, torch.from_numpy(self.privileged_obs.compute(self.state))], dim=1)
+        clean = self.actor_obs.compute(self.state)
+        critic = torch.from_numpy(np.concatenate([clean, self.privileged_obs.compute(self.state)], axis=1))
+        actor = torch.from_numpy(self._noisy(clean) if self.dr is not None else clean)
         return TensorDict({"actor": actor, "critic": critic}, batch_size=[self.num_envs])
+
+    def _noisy(self, obs: np.ndarray) -> np.ndarray:
+        """The actor's observation with domain randomization's sensor noise (the critic's stays clean)."""
+        obs = obs.copy()
+        c = self.cfg.dr
+        for name, scale in (
+            ("base_ang_vel", c.noise_gyro),
+            ("joint_pos", c.noise_joint_pos),
+            ("joint_vel", c.noise_joint_vel),
+        ):
+            if scale:
+                cols = self.actor_obs.slice(name)
+                term_scale = next(t.scale for t in self.actor_obs.terms if t.name == name)
+                obs[:, cols] += self.dr.noise((self.num_envs, cols.stop - cols.start), scale) * np.asarray(
+                    term_scale
+                )
+        return obs

@@ -51,6 +51,16 @@ PRIVILEGED_TERMS: tuple[ObsTerm, ...] = (
     ObsTerm("foot_contacts", lambda s: s.contacts.astype(np.float32)),
     ObsTerm("friction", lambda s: s.friction),
 )
+DR_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm(
+        "dr_params",
+        lambda s: s.dr_params,
+        1.0,
+        "mixed",
+        "domain randomization's drawn values (core.randomization)",
+    ),
+)
+"""the critic's view of domain randomization, while it is on"""
 
 
 class ObsLayout:

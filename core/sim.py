@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import mujoco
 import mujoco.batch
 import numpy as np
 
 from ..robots import RobotCfg
-from .terrain import TerrainCfg, apply_terrain
+from .terrain import TerrainCfg, TerrainGrid, apply_terrain
 
 WARNINGS: list[str] = []
 """MuJoCo's instability warnings, kept instead of printed (the last 100)"""
@@ -70,17 +72,22 @@ class BatchSim:
         adr, dim = self.model.sensor_adr[sid], self.model.sensor_dim[sid]
         return np.arange(adr, adr + dim)
 
-    def step(self) -> np.ndarray:
-        """Advance every world by `decimation` substeps; return the ids of worlds found unstable."""
+    def step(self, substep_ctrl: Callable[[int], np.ndarray] | None = None) -> np.ndarray:
+        """Advance every world by `decimation` substeps; return the ids of worlds found unstable.
+
+        With `substep_ctrl`, substep s applies `substep_ctrl(s)` as every world's ctrl (action delays)."""
         expected = self.time + (self.decimation - 0.5) * self.model.opt.timestep
         # a state that is already broken (written from outside) never reaches the solver
         pre = ~np.isfinite(self.qpos).all(1) | ~np.isfinite(self.qvel).all(1) | ~np.isfinite(self.ctrl).all(1)
         if pre.any():
             self.qpos[pre], self.qvel[pre], self.ctrl[pre] = self.qpos0, 0.0, 0.0
-        try:
-            self.batch.step(nstep=self.decimation)
-        except mujoco.batch.SimulationError:
-            pass  # the failing worlds are found below from their state
+        for s in range(1 if substep_ctrl is None else self.decimation):
+            if substep_ctrl is not None:
+                self.ctrl[:] = substep_ctrl(s)
+            try:
+                self.batch.step(nstep=self.decimation if substep_ctrl is None else 1)
+            except mujoco.batch.SimulationError:
+                pass  # the failing worlds are found below from their state
         # MuJoCo resets a diverging world to qpos0 itself, which shows as its clock falling behind
         bad = (self.time < expected) | ~np.isfinite(self.qpos).all(1) | ~np.isfinite(self.qvel).all(1)
         bad |= (np.abs(self.qvel) > 1e3).any(1) | pre
@@ -99,10 +106,15 @@ class BatchSim:
         self.batch.forward(ids=ids)
 
 
-def build_model(robot: RobotCfg, terrain: TerrainCfg | None = None) -> mujoco.MjModel:
-    """The robot's model on `terrain` (default flat), with its config's PD gains and torque limits."""
+def build_model(
+    robot: RobotCfg, terrain: TerrainCfg | None = None, grid: TerrainGrid | None = None
+) -> mujoco.MjModel:
+    """The robot's model on `terrain` (default flat) or on a terrain `grid`, with its config's PD gains and
+    torque limits."""
     spec = robot.spec()
-    if terrain is not None:
+    if grid is not None:
+        grid.apply(spec, robot.floor_geom)
+    elif terrain is not None:
         apply_terrain(spec, terrain, robot.floor_geom)
     return robot.load_model(spec)
 

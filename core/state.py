@@ -82,6 +82,8 @@ class TaskState:
     """(N,) the heading the command asks for: start heading + integrated yaw-rate command [rad]"""
     friction: np.ndarray
     """(N,) foot-ground friction μ of each world"""
+    dr_params: np.ndarray | None = None
+    """(N, k) domain randomization's drawn values (core.randomization), None while it is off"""
 
     @property
     def num_envs(self) -> int:

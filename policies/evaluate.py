@@ -20,13 +20,18 @@ from .policy import Policy, load_policy, run_env_cfg
 EvalCommand = make_dataclass(
     "EvalCommand",
     [(f.name, float, field(default=f.default)) for f in COMMANDS]
-    + [("gait", str | None, field(default=None)), ("terrain", str | None, field(default=None))],
+    + [
+        ("gait", str | None, field(default=None)),
+        ("terrain", str | None, field(default=None)),
+        ("level", int | None, field(default=None)),
+        ("dr", bool, field(default=False)),
+    ],
 )
 EvalCommand.__module__ = __name__
 EvalCommand.__doc__ = (
     "The one command every evaluated world is held at: the fields of core.commands.COMMANDS "
     f"({', '.join(f'{f.name} [{f.unit}]' for f in COMMANDS)}), plus the gait (None keeps the run's) and "
-    "the terrain (None keeps the run's)."
+    "the terrain (None keeps the run's), its level (0-9, a terrain type's) and whether domain randomization is on."
 )
 
 
@@ -48,7 +53,11 @@ def fixed_command_env(
     if command.gait is not None:
         cfg.gait = command.gait
     if command.terrain is not None:
-        cfg.terrain = command.terrain
+        cfg.terrain, cfg.terrain_level = command.terrain, command.level
+    elif command.level is not None:
+        raise ValueError("--level needs --terrain TYPE")
+    if command.dr:
+        cfg.dr.enabled = True
     cfg.rewards.scale = 1.0  # a curriculum's reward strength is a training device, not part of the task
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions, checkpoint)
@@ -120,6 +129,8 @@ def evaluate(
         "reward_per_step": mean(reward),
         "task_reward_per_step": mean(task_reward),
         "terrain": env.cfg.terrain,
+        "level": env.cfg.terrain_level,
+        "dr": bool(env.cfg.dr.enabled),
         "checkpoint": str(policy.checkpoint),
         "iteration": policy.iteration,
         "command": asdict(command),

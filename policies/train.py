@@ -189,6 +189,8 @@ class Trainer:
         self.latents.attach(self.runner.alg.actor)
         self._progress_warned = False
         self.listeners.append(self._write_progress)
+        if self.env.levels is not None:
+            self.listeners.append(self._write_levels)
         self._hook_logger()
 
     def _stage_changes(self, steps: int) -> bool:
@@ -212,6 +214,28 @@ class Trainer:
             if not self._progress_warned:
                 self._progress_warned = True
                 warn(f"progress.csv not written from iteration {s.iteration} on ({reason(e)})")
+
+    def _write_levels(self, s: IterationStats) -> None:
+        """One JSON line per iteration in levels.jsonl: the terrain curriculum's levels and what moved them."""
+        lv = self.env.levels
+        ev = lv.take_events()
+        row = {
+            "iteration": s.iteration,
+            "env_steps": self.steps_done(s.iteration + 1),
+            "mean_level": lv.mean_level(),
+            "mean_level_by_type": lv.mean_level_by_type(),
+            "histogram": lv.histogram(),
+            "events": asdict(ev),
+            "terrain_faults_total": self.env.terrain_faults,
+            "off_map_total": self.env.off_map,
+        }
+        try:
+            with (self.run_dir / "levels.jsonl").open("a") as f:
+                f.write(json.dumps(row) + "\n")
+        except OSError as e:
+            if not self._progress_warned:
+                self._progress_warned = True
+                warn(f"levels.jsonl not written from iteration {s.iteration} on ({reason(e)})")
 
     def _append_progress(self, s: IterationStats) -> None:
         path = self.run_dir / "progress.csv"

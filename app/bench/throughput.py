@@ -55,6 +55,55 @@ def limit_sps(
     return n * num_envs / dt
 
 
+def grid_limit_sps(cfg: EnvCfg, seconds: float) -> float:
+    """The physics limit on `cfg`'s ground: its batch with every world on its start tile (and, with DR on,
+    its per-world model fields), stepped with random targets as `limit_sps`, nothing else."""
+    env = VelocityEnv(cfg)
+    b, ctrl = env.sim.batch, env.sim.ctrl
+    rng = np.random.default_rng(0)
+    q0 = env.q0
+    targets = [
+        q0 + cfg.action.bound * np.tanh(rng.standard_normal((env.num_envs, q0.size))) for _ in range(8)
+    ]
+    i = iter(range(10**12))
+    state = env.sim.qpos.copy(), env.sim.qvel.copy()
+
+    def step():
+        k = next(i)
+        if k % 100 == 0:  # back on the tiles before a world walks off them or falls over
+            env.sim.qpos[:], env.sim.qvel[:] = state
+        ctrl[:] = targets[k % 8]
+        b.step(nstep=cfg.decimation)
+
+    n, dt = _timed(step, seconds)
+    return n * env.num_envs / dt
+
+
+def terrain_bench(robot: str, num_envs: int, seconds: float, iterations: int) -> dict:
+    """The default grid: its physics limit, the env step and PPO against it; then what domain
+    randomization's per-world model fields cost the physics, and the whole DR env step."""
+    cfg = EnvCfg(robot=robot, num_envs=num_envs, terrain="grid")
+    cfg.validate()
+    lim = grid_limit_sps(cfg, seconds)
+    env = env_sps(cfg, seconds)
+    train = train_sps(cfg, iterations)
+    dr_cfg = EnvCfg(robot=robot, num_envs=num_envs, terrain="grid")
+    dr_cfg.dr.enabled = True
+    dr_lim = grid_limit_sps(dr_cfg, seconds)
+    dr_env = env_sps(dr_cfg, seconds)
+    return {
+        "terrain_limit_sps": lim,
+        "terrain_env_sps": env,
+        "terrain_env_ratio": env / lim,
+        "terrain_train_sps": train,
+        "terrain_train_ratio": train / lim,
+        "dr_fields_limit_sps": dr_lim,
+        "dr_fields_cost": 1.0 - dr_lim / lim,
+        "dr_env_sps": dr_env,
+        "dr_env_ratio": dr_env / lim,
+    }
+
+
 def env_sps(cfg: EnvCfg, seconds: float) -> float:
     env = VelocityEnv(cfg)
     gen = torch.Generator().manual_seed(0)
@@ -103,6 +152,7 @@ def run_bench(
     viewer: bool = False,
     record: bool = False,
     clients: int = 1,
+    terrain: bool = False,
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
@@ -128,6 +178,8 @@ def run_bench(
         "update_share": parts["update_s_per_it"] / (per_it / train),
         "ratio_ceiling_with_this_update": (per_it / lim) / (per_it / lim + parts["update_s_per_it"]),
     }
+    if terrain:
+        res |= terrain_bench(robot, num_envs, seconds, iterations)
     if record:
         res["record_train_sps"] = train_sps(cfg, iterations, record=True)
         res["record_ratio"] = res["record_train_sps"] / train
@@ -225,6 +277,21 @@ def print_bench(res: dict) -> None:
         f" ({100 * res['update_share']:.0f} %); with this update the ratio cannot pass"
         f" {res['ratio_ceiling_with_this_update']:.2f}"
     )
+    if "terrain_limit_sps" in res:
+        t = res["terrain_limit_sps"]
+        print(
+            f"grid limit    : {t:10.0f} env steps/s  ({t / lim:.2f} × the flat limit; the default terrain grid)"
+        )
+        print(
+            f"grid env step : {res['terrain_env_sps']:10.0f} env steps/s  ({res['terrain_env_ratio']:.2f} × grid limit)"
+        )
+        print(
+            f"grid PPO loop : {res['terrain_train_sps']:10.0f} env steps/s  ({res['terrain_train_ratio']:.2f} × grid limit)"
+        )
+        print(
+            f"DR fields     : {res['dr_fields_limit_sps']:10.0f} env steps/s  (per-world model fields cost the physics"
+            f" {100 * res['dr_fields_cost']:.0f} %); DR env step {res['dr_env_sps']:.0f} ({res['dr_env_ratio']:.2f} × grid limit)"
+        )
     if "record_train_sps" in res:
         r = res["record_train_sps"]
         print(f"PPO + record  : {r:10.0f} env steps/s  ({res['record_ratio']:.2f} × PPO alone)")

@@ -1,4 +1,4 @@
-"""Ground for the worlds: the flat plane, or a heightfield with its own friction (seed 001's test terrains).
+"""The preset grounds: the flat plane, or a heightfield with its own friction (seed 001's test terrains).
 
 A terrain is friction plus a height map. `TerrainCfg.heights()` is the one place a height map is made, so
 a later terrain generator (slopes, stairs, curricula of difficulty) adds a `kind` and its own height

@@ -1,0 +1,231 @@
+"""The terrain grid: rows of difficulty levels × columns of terrain types, in one MuJoCo model.
+
+Levels run along x (row r is level r), types along y, with a level border around the tiles. The whole grid
+is one heightfield that replaces the robot's floor, plus the boxes the sharp-edged types add; every world
+of the batch shares it and stands on its own tile (worlds of one batch never touch each other).
+`surface` is the same ground as a height map, for spawning, heights under the trunk and the page.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .types import PLATFORM_HALF_M, TYPES, check_type
+
+# seed 002's Table 4 (stairs up 0.5, down 0.5, slope up 2.5, down 1, plane 0.5), then the other types at
+# the plane's share
+DEFAULT_PROPORTIONS = {
+    "slope_up": 2.5,
+    "slope_down": 1.0,
+    "stairs_up": 0.5,
+    "stairs_down": 0.5,
+    "flat": 0.5,
+    "rough": 0.5,
+    "obstacles": 0.5,
+    "waves": 0.5,
+    "gravel": 0.5,
+    "stones": 0.5,
+}
+
+
+@dataclass
+class GridCfg:
+    rows: int = 10
+    """difficulty levels; row r has difficulty r / (rows − 1)"""
+    cols: int = 20
+    """terrain columns, shared among the types by `proportions` (seed 003: a 20 × 10 grid)"""
+    proportions: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_PROPORTIONS))
+    """terrain type → share of the columns"""
+    tile_m: float = 8.0
+    """side of a tile [m]"""
+    border_m: float = 10.0
+    """level ground around the tiles [m]; a world walking off the grid's outer tiles stays on ground"""
+    cell_m: float = 0.1
+    """heightfield resolution [m]"""
+    seed: int = 0
+    """seed of the tiles' random shapes (the same grid for every world and run)"""
+    boxes: bool = False
+    """stairs, obstacles and stepping stones as box geoms with exact vertical edges; off, they are drawn
+    into the heightfield, where an edge rises over one cell. Boxes cost physics 4-16× per tile type
+    (MuJoCo processes every geom of the model in every step), so they are off by default"""
+
+    def validate(self, robot_length_m: float = 0.0) -> None:
+        """A one-line ValueError naming the field that makes the grid unbuildable."""
+        for name in ("rows", "cols"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"grid.{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("tile_m", "cell_m"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"grid.{name} must be positive [m], got {getattr(self, name)}")
+        if self.border_m < 0:
+            raise ValueError(f"grid.border_m must not be negative [m], got {self.border_m}")
+        for t, p in self.proportions.items():
+            check_type(t)
+            if p < 0 or not np.isfinite(p):
+                raise ValueError(f"grid.proportions[{t!r}] must be a non-negative number, got {p}")
+        if not sum(self.proportions.values()) > 0:
+            raise ValueError("grid.proportions sum to zero: give at least one terrain type a share")
+        smallest = max(2 * PLATFORM_HALF_M, 2 * robot_length_m)
+        if self.tile_m < smallest:
+            raise ValueError(
+                f"grid.tile_m {self.tile_m} m is too small: a tile must hold the start platform and the robot "
+                f"({smallest:.2f} m)"
+            )
+        if self.cell_m > self.tile_m / 8:
+            raise ValueError(f"grid.cell_m {self.cell_m} m is too coarse for {self.tile_m} m tiles")
+
+    def columns(self) -> list[str]:
+        """The type of each column: `cols` shared by the proportions (largest remainder, in table order)."""
+        shares = {t: p for t, p in self.proportions.items() if p > 0}
+        total = sum(shares.values())
+        quota = {t: self.cols * p / total for t, p in shares.items()}
+        count = {t: int(q) for t, q in quota.items()}
+        by_rest = sorted(shares, key=lambda t: quota[t] - count[t], reverse=True)
+        for t in by_rest[: self.cols - sum(count.values())]:
+            count[t] += 1
+        return [t for t in shares for _ in range(count[t])]
+
+
+class TerrainGrid:
+    """A built grid: its heightfield, boxes, surface map and the centre of every tile."""
+
+    def __init__(self, cfg: GridCfg, columns: list[str], tile_levels: np.ndarray, num_levels: int):
+        self.cfg, self.columns = cfg, list(columns)
+        self.tile_levels = np.asarray(tile_levels, np.int64)
+        """the level of each tile (rows, cols)"""
+        self.num_levels = num_levels
+        rows, cols = self.tile_levels.shape
+        if cols != len(self.columns):
+            raise ValueError(f"{cols} tile columns but {len(self.columns)} column types")
+        self.types = list(dict.fromkeys(self.columns))
+        """the distinct types, in column order"""
+        self.col_type = np.array([self.types.index(t) for t in self.columns])
+        tile, border, cell = cfg.tile_m, cfg.border_m, cfg.cell_m
+        self.size = np.array([rows * tile + 2 * border, cols * tile + 2 * border])
+        """the grid's extent along x and y [m], centred on the origin"""
+        nx, ny = (int(round(s / cell)) + 1 for s in self.size)
+        self.xs = -self.size[0] / 2 + cell * np.arange(nx)
+        self.ys = -self.size[1] / 2 + cell * np.arange(ny)
+        self.heights = np.zeros((ny, nx))
+        """heightfield at its vertices (ny, nx) [m], rows along y"""
+        boxes = []
+        self.box_tiles: list[tuple[int, int]] = []
+        """the tile each box belongs to"""
+        self.centres = np.zeros((rows, cols, 3))
+        """the start point at the centre of each tile (rows, cols, 3) [m]"""
+        for r in range(rows):
+            for c in range(cols):
+                x0 = -self.size[0] / 2 + border + r * tile
+                y0 = -self.size[1] / 2 + border + c * tile
+                i0, i1 = np.searchsorted(self.ys, [y0 - 1e-9, y0 + tile - 1e-9])
+                j0, j1 = np.searchsorted(self.xs, [x0 - 1e-9, x0 + tile - 1e-9])
+                cx, cy = x0 + tile / 2, y0 + tile / 2
+                x, y = np.meshgrid(self.xs[j0:j1] - cx, self.ys[i0:i1] - cy)
+                d = self.tile_levels[r, c] / max(num_levels - 1, 1)
+                rng = np.random.default_rng([cfg.seed, r, c])
+                t = TYPES[self.columns[c]](x, y, d, tile, rng)
+                self.heights[i0:i1, j0:j1] = t.heights
+                boxes += [(bx + cx, by + cy, lo, hi, hx, hy) for bx, by, lo, hi, hx, hy in t.boxes]
+                self.box_tiles += [(r, c)] * len(t.boxes)
+                self.centres[r, c, :2] = cx, cy
+        self.boxes = np.array(boxes, np.float64).reshape(-1, 6)
+        """(k, 6): centre x, centre y, bottom z, top z, half x, half y [m]"""
+        self.surface = self.heights.copy()
+        """the ground's top at every vertex, boxes included (ny, nx) [m]"""
+        for bx, by, _, hi, hx, hy in self.boxes:
+            i0, i1 = np.searchsorted(self.ys, [by - hy, by + hy])
+            j0, j1 = np.searchsorted(self.xs, [bx - hx, bx + hx])
+            self.surface[i0:i1, j0:j1] = np.maximum(self.surface[i0:i1, j0:j1], hi)
+        if not cfg.boxes:  # the boxes become heightfield cells
+            self.heights, self.boxes, self.box_tiles = self.surface, self.boxes[:0], []
+        self.centres[..., 2] = self.height_at(self.centres[..., :2].reshape(-1, 2)).reshape(rows, cols)
+
+    @staticmethod
+    def curriculum(cfg: GridCfg) -> TerrainGrid:
+        """The mixed grid the level curriculum trains on: row r is level r in every column."""
+        levels = np.repeat(np.arange(cfg.rows)[:, None], cfg.cols, axis=1)
+        return TerrainGrid(cfg, cfg.columns(), levels, cfg.rows)
+
+    @staticmethod
+    def single(cfg: GridCfg, kind: str, level: int, tiles: int = 5) -> TerrainGrid:
+        """`tiles` × `tiles` tiles of one type at one level (an evaluation's ground: a walk off the centre
+        tile lands on the same terrain)."""
+        check_type(kind)
+        if not 0 <= level < cfg.rows:
+            raise ValueError(f"terrain level must be in 0..{cfg.rows - 1}, got {level}")
+        return TerrainGrid(cfg, [kind] * tiles, np.full((tiles, tiles), level), cfg.rows)
+
+    def height_at(self, xy: np.ndarray) -> np.ndarray:
+        """The ground's top under points (..., 2) [m] (nearest vertex); 0 off the grid."""
+        xy = np.asarray(xy, np.float64)
+        cell = self.cfg.cell_m
+        j = np.rint((xy[..., 0] + self.size[0] / 2) / cell).astype(np.int64)
+        i = np.rint((xy[..., 1] + self.size[1] / 2) / cell).astype(np.int64)
+        inside = (i >= 0) & (i < len(self.ys)) & (j >= 0) & (j < len(self.xs))
+        out = np.zeros(xy.shape[:-1])
+        out[inside] = self.surface[i[inside], j[inside]]
+        return out
+
+    def on_grid(self, xy: np.ndarray) -> np.ndarray:
+        """Whether points (..., 2) lie over the grid's ground."""
+        return (np.abs(xy[..., 0]) < self.size[0] / 2) & (np.abs(xy[..., 1]) < self.size[1] / 2)
+
+    def apply(self, spec: mujoco.MjSpec, floor: str = "floor") -> None:
+        """Replace the spec's floor with the grid's heightfield and add its boxes, with the floor's contact
+        properties."""
+        geom = spec.geom(floor)
+        if geom is None:
+            raise ValueError(f"no floor geom {floor!r} in the robot's MJCF")
+        lo, hi = float(self.heights.min()), float(self.heights.max())
+        span = max(hi - lo, 1e-4)
+        ny, nx = self.heights.shape
+        spec.add_hfield(
+            name="terrain",
+            # MuJoCo scales the normalised map by size[2] from the geom's z; size[3] is the solid base below
+            size=[self.size[0] / 2, self.size[1] / 2, span, 0.5],
+            nrow=ny,
+            ncol=nx,
+            userdata=((self.heights - lo) / span).astype(np.float32).ravel(),
+        )
+        geom.type = mujoco.mjtGeom.mjGEOM_HFIELD
+        geom.hfieldname = "terrain"
+        geom.pos = [0.0, 0.0, lo]
+        # one static body per tile: the broadphase then skips a tile's boxes by its bounding box, where boxes
+        # all in the world body cost every collision check a pass over all of them
+        bodies: dict[tuple[int, int], mujoco.MjsBody] = {}
+        for k, (bx, by, b_lo, b_hi, hx, hy) in enumerate(self.boxes):
+            tile = self.box_tiles[k]
+            if tile not in bodies:
+                bodies[tile] = spec.worldbody.add_body(name=f"terrain_tile{tile[0]}_{tile[1]}")
+            g = bodies[tile].add_geom(
+                name=f"terrain_box{k}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                pos=[bx, by, (b_lo + b_hi) / 2],
+                size=[hx, hy, max((b_hi - b_lo) / 2, 1e-3)],
+            )
+            for attr in (
+                "friction",
+                "condim",
+                "solref",
+                "solimp",
+                "priority",
+                "contype",
+                "conaffinity",
+                "rgba",
+            ):
+                setattr(g, attr, getattr(geom, attr))
+            g.material = geom.material
+
+    def describe(self) -> dict:
+        """The grid as data (a recording or a report keeps it)."""
+        return {
+            "rows": int(self.tile_levels.shape[0]),
+            "columns": self.columns,
+            "tile_m": self.cfg.tile_m,
+            "border_m": self.cfg.border_m,
+            "size_m": self.size.tolist(),
+            "num_boxes": int(len(self.boxes)),
+        }

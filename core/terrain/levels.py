@@ -1,0 +1,175 @@
+"""The level curriculum over the terrain grid, and the switches that make it fair.
+
+The standard rule (legged_gym, Isaac Lab, mjlab alike), judged when a world's episode ends: promote it a
+level if it walked farther than half a tile from its start, else demote it if it covered less than half of
+|cmd_xy| × episode_s; a world promoted past the top level goes to a random level. Each world keeps its
+terrain column (type) for the whole run.
+
+Its known flaws, each with a switch (`LevelCfg.fair()` turns them all on):
+- `integrate_command`: the commanded distance is what the commands of this episode asked for (∫|cmd_xy| dt,
+  plus the last command over the time a fall cut off), not the last command × the episode, which judges a
+  robot told to stand and then walk by the walk alone (mjlab #934);
+- `spare_tracked_timeouts`: a world that timed out while tracking its commands well is never demoted, as one
+  told to turn on the spot covers little ground (Isaac Lab #2245, unitree_rl_lab PR #60);
+- `reassign = "histogram"`: a world past the top level goes to a level drawn from its type's current level
+  distribution instead of a uniform one, so reassignment alone does not pull the levels to the middle
+  (LeggedLab #42).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .grid import TerrainGrid
+
+REASSIGN = ("uniform", "histogram")
+
+
+@dataclass
+class LevelCfg:
+    promote_fraction: float = 0.5
+    """promote a world that walked farther than this fraction of a tile"""
+    demote_fraction: float = 0.5
+    """demote a world that covered less than this fraction of its commanded distance"""
+    start_max_level: int = 5
+    """worlds start at random levels 0..this (legged_gym's max_init_terrain_level)"""
+    integrate_command: bool = False
+    """judge against the distance this episode's commands asked for (fair), not the last command × episode"""
+    spare_tracked_timeouts: bool = False
+    """never demote a world that timed out while tracking its command within `tracked_error` (fair)"""
+    tracked_error: float = 0.25
+    """mean planar velocity error below which a timed-out world tracked well [m/s]"""
+    reassign: str = "uniform"
+    """past the top level: 'uniform' random level (standard) or 'histogram': drawn from the type's levels"""
+    reassign_uniform_share: float = 0.1
+    """with 'histogram': the share of reassignments still drawn uniformly (keeps the low levels visited)"""
+
+    @staticmethod
+    def fair() -> LevelCfg:
+        return LevelCfg(integrate_command=True, spare_tracked_timeouts=True, reassign="histogram")
+
+    def validate(self) -> None:
+        if self.reassign not in REASSIGN:
+            raise ValueError(f"unknown curriculum.reassign {self.reassign!r}; valid: {', '.join(REASSIGN)}")
+        for name in ("promote_fraction", "demote_fraction", "tracked_error"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"curriculum.{name} must not be negative, got {getattr(self, name)}")
+        if self.start_max_level < 0:
+            raise ValueError(f"curriculum.start_max_level must not be negative, got {self.start_max_level}")
+
+
+@dataclass
+class LevelEvents:
+    """What the curriculum did since the last `take_events()`."""
+
+    promoted: int = 0
+    demoted: int = 0
+    stayed: int = 0
+    reassigned: int = 0
+    spared: int = 0
+    """time-outs that would have been demoted but tracked well"""
+    demoted_fell: int = 0
+    """demotions of worlds whose episode ended in a fall"""
+    demoted_short: int = 0
+    """demotions of worlds that timed out short of half their commanded distance"""
+    per_type: dict[str, list[int]] = field(default_factory=dict)
+    """[promotions, demotions] per terrain type"""
+
+
+class LevelCurriculum:
+    def __init__(self, cfg: LevelCfg, grid: TerrainGrid, num_worlds: int, rng: np.random.Generator):
+        cfg.validate()
+        self.cfg, self.grid, self.rng = cfg, grid, rng
+        rows, cols = grid.tile_levels.shape
+        self.top = rows - 1
+        # worlds take the columns in turn, one of each type first: the first worlds (those a session shows)
+        # stand on every type, and each column gets its share of worlds
+        by_type = [np.flatnonzero(grid.col_type == t) for t in range(len(grid.types))]
+        order = [c[k] for k in range(max(map(len, by_type))) for c in by_type if k < len(c)]
+        self.col = np.array(order)[np.arange(num_worlds) % cols]
+        """each world's terrain column"""
+        self.type_of = grid.col_type[self.col]
+        """each world's terrain type index into grid.types"""
+        self.level = rng.integers(0, min(cfg.start_max_level, self.top) + 1, num_worlds)
+        self.events = LevelEvents()
+
+    def origins(self, ids: np.ndarray) -> np.ndarray:
+        """Tile centres (k, 3) worlds `ids` start from, at their current levels."""
+        return self.grid.centres[self.level[ids], self.col[ids]]
+
+    def commanded(self, cmd_dist: np.ndarray, last_cmd_xy: np.ndarray, lived_s: np.ndarray, episode_s: float):
+        """The distance each world was told to cover [m] (per the `integrate_command` switch)."""
+        speed = np.linalg.norm(last_cmd_xy, axis=1)
+        if self.cfg.integrate_command:
+            return cmd_dist + speed * np.maximum(episode_s - lived_s, 0.0)
+        return speed * episode_s
+
+    def update(
+        self,
+        ids: np.ndarray,
+        walked: np.ndarray,
+        commanded: np.ndarray,
+        timed_out: np.ndarray,
+        tracking_error: np.ndarray,
+    ) -> None:
+        """Move worlds `ids` whose episodes just ended: `walked` from their start [m], `commanded` [m]
+        (see `commanded`), whether each timed out, and its mean planar velocity error [m/s]."""
+        c = self.cfg
+        up = walked > c.promote_fraction * self.grid.cfg.tile_m
+        down = ~up & (walked < c.demote_fraction * commanded)
+        spared = np.zeros_like(down)
+        if c.spare_tracked_timeouts:
+            spared = down & timed_out & (tracking_error <= c.tracked_error)
+            down &= ~spared
+        ev = self.events
+        ev.promoted += int(up.sum())
+        ev.demoted += int(down.sum())
+        ev.stayed += int((~up & ~down).sum())
+        ev.spared += int(spared.sum())
+        ev.demoted_fell += int((down & ~timed_out).sum())
+        ev.demoted_short += int((down & timed_out).sum())
+        for t, name in enumerate(self.grid.types):
+            mine = self.type_of[ids] == t
+            if mine.any():
+                moved = ev.per_type.setdefault(name, [0, 0])
+                moved[0] += int(up[mine].sum())
+                moved[1] += int(down[mine].sum())
+        level = self.level[ids] + up.astype(np.int64) - down.astype(np.int64)
+        past = level > self.top
+        self.level[ids] = np.clip(level, 0, self.top)
+        if past.any():
+            ev.reassigned += int(past.sum())
+            self.level[ids[past]] = self._reassign(ids[past])
+
+    def _reassign(self, ids: np.ndarray) -> np.ndarray:
+        if self.cfg.reassign == "uniform":
+            return self.rng.integers(0, self.top + 1, ids.size)
+        out = np.empty(ids.size, np.int64)
+        others = np.ones(self.level.size, bool)
+        others[ids] = False
+        for k, i in enumerate(ids):
+            same = others & (self.type_of == self.type_of[i])
+            if not same.any() or self.rng.random() < self.cfg.reassign_uniform_share:
+                out[k] = self.rng.integers(0, self.top + 1)
+            else:
+                out[k] = self.level[self.rng.choice(np.flatnonzero(same))]
+        return out
+
+    def histogram(self) -> dict[str, list[int]]:
+        """Worlds per level (0..top), per terrain type."""
+        return {
+            name: np.bincount(self.level[self.type_of == t], minlength=self.top + 1).tolist()
+            for t, name in enumerate(self.grid.types)
+        }
+
+    def mean_level(self) -> float:
+        return float(self.level.mean())
+
+    def mean_level_by_type(self) -> dict[str, float]:
+        return {name: float(self.level[self.type_of == t].mean()) for t, name in enumerate(self.grid.types)}
+
+    def take_events(self) -> LevelEvents:
+        ev, self.events = self.events, LevelEvents()
+        return ev

@@ -1,0 +1,107 @@
+"""The level curriculum's rule and its fixes, with hand-set distances on a real grid."""
+
+import numpy as np
+import pytest
+
+from leglab.core.terrain import GridCfg, TerrainGrid
+from leglab.core.terrain.levels import LevelCfg, LevelCurriculum
+
+GRID = TerrainGrid.curriculum(GridCfg(rows=10, cols=2, proportions={"flat": 1, "waves": 1}, tile_m=8.0))
+
+
+def curriculum(cfg: LevelCfg, n: int = 4, seed: int = 0) -> LevelCurriculum:
+    lv = LevelCurriculum(cfg, GRID, n, np.random.default_rng(seed))
+    lv.level[:] = 4
+    return lv
+
+
+def judge(lv, walked, commanded, timed_out=None, err=None):
+    n = len(walked)
+    ids = np.arange(n)
+    timed_out = np.zeros(n, bool) if timed_out is None else np.asarray(timed_out)
+    err = np.zeros(n) if err is None else np.asarray(err, float)
+    lv.update(ids, np.asarray(walked, float), np.asarray(commanded, float), timed_out, err)
+    return lv.level.copy()
+
+
+def test_standard_rule_promotes_demotes_and_keeps():
+    lv = curriculum(LevelCfg())
+    # past half a tile (4 m); short of half the commanded 10 m; in between; standing still as told
+    levels = judge(lv, walked=[4.1, 1.0, 3.0, 0.0], commanded=[10.0, 10.0, 5.0, 0.0])
+    assert levels.tolist() == [5, 3, 4, 4]
+    ev = lv.take_events()
+    assert (ev.promoted, ev.demoted, ev.stayed, ev.demoted_fell) == (1, 1, 2, 1)
+    assert lv.take_events().promoted == 0  # taken
+
+
+def test_worlds_start_at_their_tiles_centres_one_of_each_type_first():
+    grid = TerrainGrid.curriculum(GridCfg(rows=3, cols=5, proportions={"flat": 3, "waves": 2}, tile_m=4.0))
+    assert grid.columns == ["flat"] * 3 + ["waves"] * 2
+    lv = LevelCurriculum(LevelCfg(start_max_level=1), grid, 7, np.random.default_rng(0))
+    assert lv.col.tolist() == [0, 3, 1, 4, 2, 0, 3] and lv.level.max() <= 1
+    assert np.allclose(lv.origins(np.arange(7)), grid.centres[lv.level, lv.col])
+
+
+def test_the_commanded_distance_is_the_last_command_unless_integrated():
+    # told to walk slowly (0.1 m/s for 19 s: 1.9 m), then 1 m/s for the last second; it walked 1.8 m
+    cmd_dist, last, lived = np.array([2.9]), np.array([[1.0, 0.0]]), np.array([20.0])
+    std = curriculum(LevelCfg(), n=1)
+    asked = std.commanded(cmd_dist, last, lived, 20.0)
+    assert asked[0] == pytest.approx(20.0)
+    assert judge(std, [1.8], asked).tolist() == [3]  # demoted by the last second's command
+    fair = curriculum(LevelCfg(integrate_command=True), n=1)
+    asked = fair.commanded(cmd_dist, last, lived, 20.0)
+    assert asked[0] == pytest.approx(2.9)
+    assert judge(fair, [1.8], asked).tolist() == [4]  # it did what it was told
+    # a fall still answers for the rest of the episode at the last command
+    fell = fair.commanded(np.array([1.0]), np.array([[0.5, 0.0]]), np.array([4.0]), 20.0)
+    assert fell[0] == pytest.approx(1.0 + 0.5 * 16.0)
+
+
+def test_a_timeout_that_tracked_well_is_never_demoted_when_spared():
+    # turning on the spot as told: little ground covered, commands tracked within 0.1 m/s
+    kw = dict(
+        walked=[0.5, 0.5, 0.5], commanded=[6.0, 6.0, 6.0], timed_out=[True, True, False], err=[0.1, 0.6, 0.1]
+    )
+    assert judge(curriculum(LevelCfg(), n=3), **kw).tolist() == [3, 3, 3]
+    spare = curriculum(LevelCfg(spare_tracked_timeouts=True), n=3)
+    assert judge(spare, **kw).tolist() == [4, 3, 3]  # a poor tracker and a fall are still demoted
+    assert spare.take_events().spared == 1
+
+
+def test_a_world_past_the_top_level_is_reassigned():
+    lv = curriculum(LevelCfg(), n=2)
+    lv.level[:] = 9
+    levels = judge(lv, walked=[5.0, 0.5], commanded=[4.0, 4.0])
+    assert levels[1] == 8 and 0 <= levels[0] <= 9 and lv.take_events().reassigned == 1
+
+
+def settle(cfg: LevelCfg, rounds: int = 60, n: int = 200) -> np.ndarray:
+    """Every world masters every level: each episode promotes it. What does reassignment make of levels?"""
+    lv = LevelCurriculum(cfg, GRID, n, np.random.default_rng(1))
+    lv.level[:] = 9
+    for _ in range(rounds):
+        judge(lv, walked=np.full(n, 5.0), commanded=np.full(n, 5.0))
+    return lv.level
+
+
+def test_histogram_reassignment_does_not_pull_levels_to_the_middle():
+    uniform = settle(LevelCfg())
+    kept = settle(LevelCfg(reassign="histogram"))
+    # uniform reassignment alone spreads worlds that master everything back over all levels
+    assert 3.5 < uniform.mean() < 6.5
+    assert kept.mean() > 8.0 and np.bincount(kept, minlength=10)[:5].sum() < 0.15 * kept.size
+
+
+def test_histogram_is_reported_per_type():
+    lv = curriculum(LevelCfg(), n=4)
+    lv.level[:] = [0, 9, 9, 3]
+    h = lv.histogram()
+    assert list(h) == ["flat", "waves"]
+    assert h["flat"][0] == 1 and h["flat"][9] == 1 and h["waves"][9] == 1 and h["waves"][3] == 1
+    assert lv.mean_level_by_type() == {"flat": 4.5, "waves": 6.0}
+
+
+def test_unknown_reassignment_lists_the_valid_ones():
+    with pytest.raises(ValueError, match="valid: uniform, histogram"):
+        LevelCfg(reassign="random").validate()

@@ -1,0 +1,190 @@
+"""The terrain types, the grid in MuJoCo, and the faults a terrain can cause."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from leglab.core.config import EnvCfg
+from leglab.core.env import VelocityEnv
+from leglab.core.terrain import TYPES, GridCfg, TerrainGrid, check_terrain
+from leglab.core.terrain import types as T
+
+PLANE = """
+<mujoco>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05"/>
+    <body name="ball" pos="0 0 0.5"><freejoint/><geom type="sphere" size="0.05" mass="1"/></body>
+  </worldbody>
+</mujoco>
+"""
+SMALL = dict(rows=10, cols=1, tile_m=8.0, border_m=1.0)
+
+
+def one_tile(kind: str, level: int, **kw) -> TerrainGrid:
+    cfg = GridCfg(**(SMALL | kw))
+    return TerrainGrid(cfg, [kind], np.full((1, 1), level), cfg.rows)
+
+
+def compiled(grid: TerrainGrid) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    spec = mujoco.MjSpec.from_string(PLANE)
+    grid.apply(spec)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+def ray_down(m, d, x: float, y: float) -> float:
+    """The ground's height under (x, y), found by MuJoCo's own ray cast from above."""
+    geomid = np.zeros(1, np.int32)
+    dist = mujoco.mj_ray(m, d, np.array([x, y, 5.0]), np.array([0, 0, -1.0]), None, 1, -1, geomid)
+    return 5.0 - dist
+
+
+@pytest.mark.parametrize("kind", list(TYPES))
+@pytest.mark.parametrize("level", [0, 9])
+def test_each_type_keeps_its_heights_in_range_at_both_ends(kind, level):
+    g = one_tile(kind, level)
+    tile = g.surface[
+        g.ys.searchsorted(-3.9) : g.ys.searchsorted(3.9), g.xs.searchsorted(-3.9) : g.xs.searchsorted(3.9)
+    ]
+    d = level / 9
+    lo, hi = float(tile.min()), float(tile.max())
+    assert abs(g.centres[0, 0, 2] - g.height_at(np.zeros((1, 2)))[0]) < 1e-9
+    if kind == "flat":
+        assert lo == hi == 0.0
+    elif kind in ("slope_up", "slope_down"):
+        rise = T.lerp(T.SLOPE, d) * (4.0 - T.PLATFORM_HALF_M)
+        assert (hi - lo) == pytest.approx(rise, abs=0.05)
+    elif kind == "rough":
+        assert lo == 0.0 and T.lerp(T.ROUGH_M, d) * 0.95 < hi <= T.lerp(T.ROUGH_M, d)
+    elif kind in ("stairs_up", "stairs_down"):
+        step = T.lerp(T.STEP_M, d)
+        levels = np.unique(np.round(tile / step, 6))
+        assert np.allclose(levels, np.round(levels))  # every tread is a whole number of steps
+        assert len(levels) == T._steps(8.0) + 1
+    elif kind == "obstacles":
+        top = T.lerp(T.OBSTACLE_M, d)
+        assert lo == 0.0 and 0.5 * top <= hi <= top + 1e-9
+    elif kind == "waves":
+        amp = T.lerp(T.WAVE_M, d)
+        assert -amp - 1e-9 <= lo and hi <= amp + 1e-9 and (amp == 0 or hi > 0.9 * amp)
+    elif kind == "gravel":
+        assert lo == 0.0 and 0.5 * T.lerp(T.GRAVEL_M, d) < hi <= T.lerp(T.GRAVEL_M, d)
+    elif kind == "stones":
+        assert hi == 0.0 and lo == -T.STONE_PIT_M
+
+
+@pytest.mark.parametrize("boxes", [False, True])
+def test_stairs_have_the_step_height_asked_for_in_mujoco(boxes):
+    for kind, sign in (("stairs_down", -1), ("stairs_up", 1)):
+        g = one_tile(kind, 9, boxes=boxes)
+        m, d = compiled(g)
+        assert (m.ngeom > 2) == boxes  # boxes only where asked for
+        # walking out from the centre along +x, tread by tread
+        first = T.PLATFORM_HALF_M + (4.0 - T.PLATFORM_HALF_M) % T.STEP_WIDTH_M
+        xs = first + T.STEP_WIDTH_M * (np.arange(4) + 0.5)
+        z = np.array([ray_down(m, d, x, 0.3) for x in xs])
+        np.testing.assert_allclose(np.diff(z), sign * T.STEP_M[1], atol=1e-3)
+
+
+def test_a_ball_rests_on_an_obstacle_box():
+    g = one_tile("obstacles", 9, boxes=True)
+    m, d = compiled(g)
+    bx, by, _, top, _, _ = g.boxes[0]
+    d.qpos[:3] = bx, by, top + 0.3
+    for _ in range(400):
+        mujoco.mj_step(m, d)
+    assert d.qpos[2] == pytest.approx(top + 0.05, abs=0.01)
+
+
+def test_grid_columns_follow_the_proportions_and_rows_the_levels():
+    cfg = GridCfg(rows=4, cols=10, proportions={"flat": 1, "stairs_up": 3, "waves": 1}, tile_m=4.0)
+    assert cfg.columns() == [
+        "flat",
+        "flat",
+        "stairs_up",
+        "stairs_up",
+        "stairs_up",
+        "stairs_up",
+        "stairs_up",
+        "stairs_up",
+        "waves",
+        "waves",
+    ]
+    g = TerrainGrid.curriculum(cfg)
+    assert g.size.tolist() == [4 * 4 + 20, 10 * 4 + 20]
+    assert np.array_equal(g.tile_levels[:, 3], np.arange(4))
+    # the pits of stairs_up deepen with the level, each centre on its platform
+    assert np.all(np.diff(g.centres[:, 3, 2]) < 0) and np.all(g.centres[:, 0, 2] == 0)
+
+
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"tile_m": -1.0}, "grid.tile_m"),
+        ({"rows": 0}, "grid.rows"),
+        ({"proportions": {"flat": 0.0}}, "sum to zero"),
+        ({"proportions": {"lava": 1.0}}, "valid types: flat, slope_up"),
+        ({"tile_m": 1.0}, "grid.tile_m"),
+        ({"border_m": -2}, "grid.border_m"),
+    ],
+)
+def test_unbuildable_grids_are_one_line_errors_naming_the_field(kw, field):
+    with pytest.raises(ValueError, match=field) as e:
+        EnvCfg(terrain="grid", grid=GridCfg(**kw)).validate()
+    assert "\n" not in str(e.value)
+
+
+def test_unknown_terrain_and_misplaced_levels_are_clear_errors():
+    with pytest.raises(ValueError, match="valid terrains: flat, rock, moss, snow, sand, rough, slope_up"):
+        check_terrain("lava")
+    with pytest.raises(ValueError, match="--level applies to a terrain type"):
+        check_terrain("moss", 3)
+    with pytest.raises(ValueError, match="terrain_level must be in 0..9"):
+        EnvCfg(terrain="stairs_up", terrain_level=10).validate()
+
+
+def test_worlds_start_on_their_tiles_and_stand_there():
+    env = VelocityEnv(EnvCfg(num_envs=20, terrain="grid", grid=GridCfg(cols=10), seed=3))
+    lv = env.levels
+    assert np.allclose(env.origin, lv.origins(np.arange(20)))
+    assert np.all(np.abs(env.sim.qpos[:, :2] - env.origin[:, :2]) <= 0.3 + 1e-9)
+    env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
+    for _ in range(50):
+        env.step(torch.zeros(20, 12))
+    # standing on their platforms at the tiles' heights, whatever the level
+    assert np.all(np.abs(env.height - env.robot.base_height) < 0.1)
+    assert env.unstable_count == 0 and env.terrain_faults == 0
+
+
+def test_a_world_that_falls_through_the_ground_resets_and_is_counted():
+    env = VelocityEnv(EnvCfg(num_envs=4, terrain="stairs_down", terrain_level=5))
+    env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
+    env.step(torch.zeros(4, 12))
+    qpos = env.sim.qpos.copy()
+    qpos[1, 2] -= 2.0  # under the heightfield
+    env.sim.set_state(np.array([1]), qpos[1:2], np.zeros((1, env.sim.model.nv)))
+    env.step(torch.zeros(4, 12))
+    assert env.terrain_faults == 1 and env.terminated[1] and not env.terminated[[0, 2, 3]].any()
+    assert np.isfinite(env.sim.qpos).all() and env.height[1] > 0.2  # back on its platform
+    assert env.unstable_count == 1
+
+
+def test_single_type_terrain_puts_every_world_on_the_centre_tile():
+    env = VelocityEnv(EnvCfg(num_envs=6, terrain="slope_down", terrain_level=9))
+    assert env.levels is None and env.grid.tile_levels.shape == (5, 5)
+    centre = env.grid.centres[2, 2]
+    assert np.allclose(env.origin, centre) and centre[2] == pytest.approx(0.4 * 3.0)
+    assert np.all(env.sim.qpos[:, 2] > centre[2] + 0.2)
+
+
+def test_old_rough_preset_is_the_rough_type_at_level_zero():
+    from leglab.core.terrain import get_terrain
+
+    preset = get_terrain("rough").heights()
+    tile = one_tile("rough", 0).surface
+    assert preset.max() <= 0.02 and tile.max() <= 0.02
+    assert preset.max() > 0.019 and tile.max() > 0.019
+    assert EnvCfg(terrain="rough").terrain_level is None  # old runs: the preset
