@@ -88,9 +88,12 @@ def settle(cfg: LevelCfg, rounds: int = 60, n: int = 200) -> np.ndarray:
 def test_histogram_reassignment_does_not_pull_levels_to_the_middle():
     uniform = settle(LevelCfg())
     kept = settle(LevelCfg(reassign="histogram"))
+    pure = settle(LevelCfg(reassign="histogram", reassign_uniform_share=0.0))
     # uniform reassignment alone spreads worlds that master everything back over all levels
     assert 3.5 < uniform.mean() < 6.5
-    assert kept.mean() > 8.0 and np.bincount(kept, minlength=10)[:5].sum() < 0.15 * kept.size
+    # drawn from the levels worlds hold, they stay at the top; a 10 % uniform share keeps some low
+    assert np.all(pure == 9)
+    assert kept.mean() > uniform.mean() + 1.5 and np.bincount(kept, minlength=10)[:3].sum() > 0
 
 
 def test_histogram_is_reported_per_type():

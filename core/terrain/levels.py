@@ -136,25 +136,23 @@ class LevelCurriculum:
                 moved = ev.per_type.setdefault(name, [0, 0])
                 moved[0] += int(up[mine].sum())
                 moved[1] += int(down[mine].sum())
+        before = self.level.copy()
         level = self.level[ids] + up.astype(np.int64) - down.astype(np.int64)
         past = level > self.top
         self.level[ids] = np.clip(level, 0, self.top)
         if past.any():
             ev.reassigned += int(past.sum())
-            self.level[ids[past]] = self._reassign(ids[past])
+            self.level[ids[past]] = self._reassign(ids[past], before)
 
-    def _reassign(self, ids: np.ndarray) -> np.ndarray:
+    def _reassign(self, ids: np.ndarray, before: np.ndarray) -> np.ndarray:
+        """New levels for worlds `ids` past the top; `before`: every world's level before this update."""
         if self.cfg.reassign == "uniform":
             return self.rng.integers(0, self.top + 1, ids.size)
-        out = np.empty(ids.size, np.int64)
-        others = np.ones(self.level.size, bool)
-        others[ids] = False
+        out = self.rng.integers(0, self.top + 1, ids.size)
         for k, i in enumerate(ids):
-            same = others & (self.type_of == self.type_of[i])
-            if not same.any() or self.rng.random() < self.cfg.reassign_uniform_share:
-                out[k] = self.rng.integers(0, self.top + 1)
-            else:
-                out[k] = self.level[self.rng.choice(np.flatnonzero(same))]
+            if self.rng.random() >= self.cfg.reassign_uniform_share:
+                same = np.flatnonzero(self.type_of == self.type_of[i])
+                out[k] = before[self.rng.choice(same)]
         return out
 
     def histogram(self) -> dict[str, list[int]]:
