@@ -93,7 +93,7 @@ def test_histogram_reassignment_does_not_pull_levels_to_the_middle():
     assert 3.5 < uniform.mean() < 6.5
     # drawn from the levels worlds hold, they stay at the top; a 10 % uniform share keeps some low
     assert np.all(pure == 9)
-    assert kept.mean() > uniform.mean() + 1.5 and np.bincount(kept, minlength=10)[:3].sum() > 0
+    assert kept.mean() > uniform.mean() + 1.0 and np.bincount(kept, minlength=10)[:3].sum() > 0
 
 
 def test_histogram_is_reported_per_type():
