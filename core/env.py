@@ -24,8 +24,8 @@ from .rewards import build_terms
 from .sim import BatchSim, build_model, mujoco_id
 from .state import TaskState
 from .stride import StrideMap
-from .terrain import GRID, TerrainCfg, TerrainGrid, get_terrain, is_preset
-from .terrain.levels import LevelCurriculum
+from .terrain import GRID, TerrainCfg, TerrainGrid, build_grid, get_terrain, is_preset, terrain_spec
+from .terrain.levels import LevelCurriculum, terrain_controls
 
 FELL_THROUGH_M = 0.3
 """a trunk this far below the ground under its feet fell through the terrain [m]"""
@@ -133,14 +133,11 @@ class VelocityEnv(VecEnv):
         if is_preset(cfg.terrain, cfg.terrain_level):
             self.terrain = get_terrain(cfg.terrain)
         else:
-            self.terrain = TerrainCfg(
-                cfg.terrain
-            )  # a name and no friction of its own: the grid is the ground
+            # a name and no friction of its own: the grid is the ground
+            self.terrain = TerrainCfg(cfg.terrain)
+            self.grid = build_grid(cfg.terrain, cfg.terrain_level, cfg.grid)
             if cfg.terrain == GRID:
-                self.grid = TerrainGrid.curriculum(cfg.grid)
                 self.levels = LevelCurriculum(cfg.curriculum, self.grid, n, self.rng)
-            else:
-                self.grid = TerrainGrid.single(cfg.grid, cfg.terrain, cfg.terrain_level or 0)
         self.origin = np.zeros((n, 3))
         """where each world's episode started: its tile's centre on a grid [m]"""
         self.cmd_dist = np.zeros(n)
@@ -151,6 +148,45 @@ class VelocityEnv(VecEnv):
         """worlds reset because they fell through the ground or were launched by it"""
         self.off_map = 0
         """worlds that walked off the grid"""
+
+    def terrain_spec(self) -> dict | None:
+        """The ground as JSON, for a recording (None on a preset)."""
+        return terrain_spec(self.cfg.terrain, self.cfg.terrain_level, self.cfg.grid)
+
+    def tiles_of(self, worlds: np.ndarray) -> np.ndarray | None:
+        """(k, 2) the tile (row = level, column) each of `worlds` started its episode on; None off a grid."""
+        if self.grid is None:
+            return None
+        if self.levels is not None:
+            return np.stack([self.levels.level[worlds], self.levels.col[worlds]], axis=1)
+        rows, cols = self.grid.tile_levels.shape
+        return np.tile([rows // 2, cols // 2], (len(worlds), 1))
+
+    def terrain_controls(self) -> list:
+        """The page's terrain controls (on a curriculum grid; none otherwise)."""
+        return terrain_controls(self.levels)
+
+    def send_to(self, worlds: np.ndarray, kind: str | None = None, level: float | None = None) -> int:
+        """Move worlds to a terrain type and/or level of the curriculum grid and restart them there (the
+        page's terrain controls); returns how many moved."""
+        lv = self.levels
+        if lv is None:
+            raise ValueError("this lab's ground is not the terrain grid (--terrain grid)")
+        worlds = np.asarray(worlds, np.int64)
+        if kind is not None:
+            if kind not in self.grid.types:
+                raise ValueError(
+                    f"no terrain type {kind!r} on this grid; its types: {', '.join(self.grid.types)}"
+                )
+            cols = np.flatnonzero(self.grid.col_type == self.grid.types.index(kind))
+            lv.col[worlds] = cols[worlds % len(cols)]
+            lv.type_of[worlds] = self.grid.col_type[lv.col[worlds]]
+        if level is not None:
+            if not np.isfinite(level):
+                raise ValueError(f"terrain level must be a number, got {level}")
+            lv.level[worlds] = int(np.clip(round(level), 0, lv.top))
+        self.reset_now(worlds)
+        return int(worlds.size)
 
     @property
     def friction_range(self) -> tuple[float, float]:

@@ -46,6 +46,8 @@ class Frame:
     """training iteration, when training"""
     status: dict[str, float] = field(default_factory=dict)
     """the training status at this frame (iteration, steps/s, mean reward and episode length, fraction done)"""
+    tiles: np.ndarray | None = None
+    """(K, 2) the terrain tile (row = level, column) each shown world's episode started on; None off a grid"""
 
 
 @dataclass
@@ -81,6 +83,7 @@ def frame_from_env(
         latents=None if latents is None else np.asarray(latents[worlds], dtype=np.float32),
         iteration=iteration,
         status=dict(status),
+        tiles=env.tiles_of(worlds),
     )
 
 

@@ -126,6 +126,8 @@ class IterationStats:
     """wall time of this iteration's rollout (policy + env steps) [s]"""
     learn_s: float = 0.0
     """wall time of this iteration's PPO update (returns + epochs) [s]"""
+    mean_level: float | None = None
+    """the terrain curriculum's mean level after this iteration (a curriculum grid only)"""
 
     def as_status(self) -> dict[str, float]:
         """The numbers a frame carries as its training status (and a recording keeps)."""
@@ -136,7 +138,7 @@ class IterationStats:
             "mean_episode_length": self.mean_episode_length,
             "fraction_done": self.fraction_done,
             "stage": float(self.stage),
-        }
+        } | ({} if self.mean_level is None else {"mean_level": self.mean_level})
 
 
 class Trainer:
@@ -287,6 +289,8 @@ class Trainer:
         stats = IterationStats(it, rew, length, n / max(iter_time, 1e-9), elapsed, self.total_steps, frac)
         stats.extras["loss_dict"] = loss_dict
         stats.collect_s, stats.learn_s = collect_s, learn_s
+        if self.env.levels is not None:
+            stats.mean_level = self.env.levels.mean_level()
         stats.stage = self.curriculum.stage + 1 if self.curriculum is not None else 0
         self.last_stats = stats
         for f in self.listeners:

@@ -72,12 +72,14 @@ def display_model(robot: RobotCfg) -> mujoco.MjModel:
     return spec.compile()
 
 
-def setup_scene(server: viser.ViserServer) -> None:
-    """Lights without shadows, no environment map, and the line-grid ground: the live page and exports."""
+def setup_scene(server: viser.ViserServer, ground: bool = True) -> None:
+    """Lights without shadows, no environment map, and the line-grid ground (unless the worlds walk on a
+    terrain grid, drawn instead): the live page and exports."""
     # shadows and the environment map cost a software-WebGL page (measured 0.8 → 26 fps, 16 robots)
     server.scene.configure_default_lights(True, cast_shadow=False)
     server.scene.configure_environment_map(None)
-    add_ground(server)
+    if ground:
+        add_ground(server)
 
 
 def add_ground(server: viser.ViserServer) -> viser.LineSegmentsHandle:

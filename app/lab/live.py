@@ -22,6 +22,7 @@ from ...core.env import VelocityEnv
 from ...core.frames import Embedding, Frame, FrameStream, shown_worlds
 from ...core.playout import PlayoutBuffer
 from ...core.recording import Recorder, fresh_session_path
+from ...core.terrain.levels import TERRAIN_LABELS, tile_values
 from ...policies.checkpoints import CheckpointError, list_checkpoints
 from ...policies.policy import LatentTap, Policy, load_policy, run_env_cfg
 from ...policies.ppo_cfg import PPOCfg
@@ -68,6 +69,7 @@ def record_session(
             config_text,
             rate_hz=rate_hz,
             max_bytes=None if max_gb is None else max_gb * 1e9,
+            terrain=env.terrain_spec(),
         )
         stream.add_sink(recorder)
     return stream, recorder
@@ -170,6 +172,8 @@ class Lab:
         self.tsne_every = 0.0
         self._choices_at, self._choices_cache = -1e9, []
         self._last_tsne_sample = self._last_tsne_auto = 0.0
+        self.level_history: list[tuple[int, float]] = []
+        """(iteration, mean terrain level) of a curriculum run, for its panel"""
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-sim")
 
     # -- the frame-source protocol -------------------------------------------------------------------
@@ -184,6 +188,19 @@ class Lab:
     @property
     def reward_names(self) -> list[str]:
         return [t.name for t in self.env.reward_terms]
+
+    @property
+    def terrain(self):
+        """The terrain grid the worlds walk on (None on a preset ground)."""
+        return self.env.grid
+
+    def curriculum(self) -> tuple[dict[str, list[int]], list[float], list[float]] | None:
+        """The level histogram per terrain type and the mean level per iteration, on a curriculum grid."""
+        lv = self.env.levels
+        if lv is None:
+            return None
+        its, means = zip(*self.level_history, strict=True) if self.level_history else ((), ())
+        return lv.histogram(), list(its), list(means)
 
     def sample(self, dt_wall: float) -> Frame | None:
         now = time.perf_counter()
@@ -213,10 +230,11 @@ class Lab:
             Control("refresh t-SNE", "button", folder="t-SNE"),
             Control("t-SNE every [s]", "slider", 0, 60, 5, 0, folder="t-SNE"),
         ]
-        return play + self.env.command.controls() + training + tsne
+        return play + self.env.command.controls() + self.env.terrain_controls() + training + tsne
 
     def control_values(self, frame: Frame, k: int) -> dict[str, float | str]:
-        return frame_values(frame, k) | {"commands": self.env.command.describe(int(self.worlds[k]))}
+        out = frame_values(frame, k) | {"commands": self.env.command.describe(int(self.worlds[k]))}
+        return out | tile_values(self.env.grid, frame, k)
 
     def apply(self, change: Change) -> None:
         """Playback switches act at once (the sim thread polls them); the rest waits for the sim thread."""
@@ -368,6 +386,12 @@ class Lab:
             return saved
         if ch.label == "checkpoint":
             return self._load_policy(self.checkpoint_path(str(ch.value)))
+        if ch.label in TERRAIN_LABELS:
+            kind, level = (str(ch.value), None) if ch.label == TERRAIN_LABELS[0] else (None, float(ch.value))
+            moved = env.send_to(worlds, kind, level)
+            if self.policy is not None:
+                self.policy.obs_changed = True
+            return moved
         if ch.label == "drive":
             return env.command.drive(worlds, str(ch.value), time.perf_counter())
         return env.command.apply(worlds, ch.label, ch.value)
@@ -408,6 +432,8 @@ class Lab:
 
     def _on_iteration(self, stats: IterationStats) -> None:
         self.train_stats = stats
+        if self.env.levels is not None:
+            self.level_history.append((stats.iteration, self.env.levels.mean_level()))
 
     def close(self) -> None:
         """Finish the recording (after shutdown)."""

@@ -15,6 +15,7 @@ from ...core.commands import COMMAND_LABELS, COMMANDS, Control, frame_values
 from ...core.frames import Embedding, Frame, LatestFrame
 from ...core.recording import Recording
 from .source import Change, Status, clamped, training_fields, training_progress
+from .terrain_view import replay_histogram
 
 
 class ReplaySource:
@@ -28,12 +29,32 @@ class ReplaySource:
         self.reward_names = recording.reward_names
         self.times = np.array([f.t for f in self.frames])
         self.mailbox = LatestFrame()
+        self._grid = None
         self.index = 0
         self.speed = 1.0
         self.paused = threading.Event()
         self._seek: float | None = None
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-replay")
+
+    @property
+    def terrain(self):
+        """The recorded terrain grid, rebuilt once from its spec (None on a preset ground)."""
+        if self._grid is None and self.recording.terrain:
+            self._grid = self.recording.grid
+        return self._grid
+
+    def curriculum(self):
+        """The shown worlds' levels per type at the latest frame, and the recorded mean level per iteration."""
+        grid = self.terrain
+        if grid is None or self.recording.terrain.get("name") != "grid":
+            return None
+        seen = {}
+        for f in self.frames:
+            if f.iteration is not None and "mean_level" in f.status and np.isfinite(f.status["mean_level"]):
+                seen[f.iteration] = f.status["mean_level"]
+        upto = self.frames[: self.index + 1]
+        return replay_histogram(grid, upto), list(seen), list(seen.values())
 
     @property
     def duration(self) -> float:

@@ -31,6 +31,7 @@ from .access import Access
 from .display import display_model, setup_scene
 from .panels import Plots, PlotSeries, StatusPanel, TsnePanel
 from .source import Change, FrameSource, clamped
+from .terrain_view import TerrainView, curriculum_figure
 
 # a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
 warnings.filterwarnings("ignore", message=r"Queued a \w+ on a closed connection")
@@ -44,6 +45,8 @@ TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
 STATIC = Path(__file__).resolve().parents[2] / "static"
 """the page-side code the lab serves"""
+CURRICULUM_PANEL_S = 2.0
+"""seconds between redraws of the curriculum panel (a plotly figure: heavier than the uPlot charts)"""
 CAMERA_SETTLE_S = 3.0
 """a page that just loaded still reports viser's initial camera (offset 3, 3, 3) for a moment after the
 lab first placed it; its reports count as a user's orbit only after this long [s]"""
@@ -129,6 +132,8 @@ class ClientState:
     handles: dict = field(default_factory=dict)
     plots: Plots | None = None
     status: StatusPanel | None = None
+    curriculum: viser.GuiPlotlyHandle | None = None
+    """the terrain curriculum panel (level histogram per type, mean level), on a curriculum grid"""
     path_handle: object = None
     camera_placed: bool = False
     camera_offset: np.ndarray = field(default_factory=lambda: np.array([-1.0, -1.4, 0.7]))
@@ -189,9 +194,13 @@ class Viewer:
         k = self.num_shown = len(source.worlds)
         model = display_model(robot)
         self.scene = ViserMujocoScene(self.server, model, k)
-        setup_scene(self.server)
+        self.grid = getattr(source, "terrain", None)
+        """the terrain grid the worlds walk on (None: a preset ground, worlds drawn side by side)"""
+        setup_scene(self.server, ground=self.grid is None)
         self.scene.camera_tracking_enabled = False  # each page follows its own world instead
-        self.offsets = display_offsets(k)
+        self.offsets = display_offsets(k) if self.grid is None else np.zeros((k, 3))
+        self.terrain_view = TerrainView(self.server, self.grid) if self.grid is not None else None
+        self._curriculum_at = -1e9
         self.kin = Kinematics(model, robot.foot_sites, self.offsets)
         self.history: deque[Frame] = deque(maxlen=int(10 * rate))
         self.trails: deque[np.ndarray] = deque(maxlen=int(TRAIL_S * PANEL_HZ))
@@ -261,6 +270,8 @@ class Viewer:
                     self._add_access_controls(st)
                 if name == "Training":
                     st.status = StatusPanel(gui)
+                    if getattr(self.source, "curriculum", lambda: None)() is not None:
+                        st.curriculum = gui.add_plotly(curriculum_figure({}, [], []), aspect=1.0)
                 for ctl in controls:
                     if ctl.folder == name:
                         h[ctl.label] = self._add_control(st, ctl)
@@ -427,6 +438,14 @@ class Viewer:
         if plots and not again:
             self.trails.append(xpos[:, 1])
             self.poses.append(frame)
+        if self.terrain_view is not None:
+            self.terrain_view.show(frame.tiles)
+        curriculum = None
+        if plots and time.perf_counter() - self._curriculum_at > CURRICULUM_PANEL_S:
+            curriculum = getattr(self.source, "curriculum", lambda: None)()
+            if curriculum is not None:
+                self._curriculum_at = time.perf_counter()
+                curriculum = curriculum_figure(*curriculum)
         with self.server.atomic():
             self.scene.update_from_arrays(xpos, xmat)
             if plots and len(self.trails) >= 2:
@@ -446,6 +465,8 @@ class Viewer:
                 clients = list(self.clients.values())
             for st in clients:
                 self._show_client(st, frame, xpos, status, series)
+                if curriculum is not None and st.curriculum is not None:
+                    st.curriculum.figure = curriculum
         self.server.flush()
         self.frames_shown += 1
 

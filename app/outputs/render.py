@@ -83,7 +83,9 @@ def render_recording(
     frames = rec.frames
     if seconds is not None:
         frames = [f for f in frames if f.t - frames[0].t <= seconds]
-    model = rec.robot.load_model()
+    from ...core.sim import build_model
+
+    model = build_model(rec.robot, grid=rec.grid)
     k = min(world, frames[0].qpos.shape[0] - 1)
     qpos = np.array([f.qpos[k] for f in frames])
     dt = np.median(np.diff([f.t for f in frames])) if len(frames) > 1 else 0.02

@@ -23,6 +23,7 @@ class Paths:
     """the robot id (format 1), or its config as JSON with the MJCF inlined (format 2)"""
     META = "/leglab/meta"
     GROUND = "/world/ground"
+    TERRAIN = "/world/terrain"
     TSNE = "/tsne"
     TRAIN = "/train"
     STEP = "/frame/step"
@@ -30,7 +31,7 @@ class Paths:
     LATENT_NEURONS = "/latent_neurons"
     REWARDS = "/rewards"
     STATUS = "/status"
-    PER_WORLD = ("qpos", "command", "gait", "velocity", "torques", "contacts", "latents")
+    PER_WORLD = ("qpos", "command", "gait", "velocity", "torques", "contacts", "latents", "tile")
     """per-world series: /state/<kind>/w<k> for qpos, /<kind>/w<k> for the rest"""
     PER_WORLD_HEAD = {kind: "/state/qpos" if kind == "qpos" else f"/{kind}" for kind in PER_WORLD}
 

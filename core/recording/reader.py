@@ -24,6 +24,15 @@ class Recording:
     """(sim time [s], snapshot) in time order"""
     gait_names: tuple[str, ...] = ()
     config_text: str = ""
+    terrain: dict | None = None
+    """the ground's spec (core.terrain.terrain_spec), None on a preset"""
+
+    @property
+    def grid(self):
+        """The recorded terrain grid, rebuilt from its spec (None on a preset)."""
+        from ..terrain import grid_from_spec
+
+        return grid_from_spec(self.terrain)
 
     @property
     def reward_names(self) -> list[str]:
@@ -118,6 +127,7 @@ def read_recording(path: Path) -> Recording:
     fallback_gait = _default_gait(gait_names)
     has_lat = all(("latents", str(w)) in series for w in worlds)
     has_gait = all(("gait", str(w)) in series for w in worlds)
+    has_tile = all(("tile", str(w)) in series for w in worlds)
     frames = []
     for i, ti in enumerate(times):
         it = scalar("iteration", "", ti)
@@ -137,12 +147,13 @@ def read_recording(path: Path) -> Recording:
                 latents=stack("latents", ti, 0).astype(np.float32) if has_lat else None,
                 iteration=None if np.isnan(it) else int(it),
                 status={s: scalar("status", s, ti) for s in status},
+                tiles=np.nan_to_num(stack("tile", ti, 2)).astype(np.int64) if has_tile else None,
             )
         )
     if not frames:
         raise RecordingError(f"{path} holds no frames")
     tsne.sort(key=lambda e: e[0])
-    return Recording(path, robot, frames, tsne, gait_names, config)
+    return Recording(path, robot, frames, tsne, gait_names, config, meta.get("terrain"))
 
 
 def _default_gait(names: tuple[str, ...]) -> str:

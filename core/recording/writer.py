@@ -77,7 +77,9 @@ class Recorder:
         flush_every: int = 100,
         rate_hz: float | None = None,
         max_bytes: float | None = None,
+        terrain: dict | None = None,
     ):
+        """`terrain`: the ground's spec (core.terrain.terrain_spec), None on a preset."""
         if rate_hz is not None and not rate_hz > 0:
             raise ValueError(f"the recording rate must be positive [Hz], got {rate_hz}")
         if max_bytes is not None and not max_bytes > 0:
@@ -89,6 +91,9 @@ class Recorder:
         self.worlds = np.asarray(worlds)
         self.config_text = config_text
         self.gait_names = tuple(gait_names)
+        self.terrain = terrain
+        self._tiles_logged: set[tuple[int, int]] = set()
+        self._grid = None
         self.names = [
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)
         ]
@@ -160,6 +165,7 @@ class Recorder:
             "commands": list(COMMAND_LABELS),
             "part": len(self.parts),
             "rate_hz": self.rate_hz,
+            "terrain": self.terrain,
         }
         log(Paths.META, rr.TextDocument(json.dumps(meta)), static=True)
         log(
@@ -168,7 +174,9 @@ class Recorder:
             static=True,
         )
         meshes = self.meshes
-        offsets = display_offsets(len(self.worlds))
+        # on a terrain grid each world walks where it is, on its tile; on a preset they stand side by side
+        offsets = display_offsets(len(self.worlds)) * (self.terrain is None)
+        self._tiles_logged = set()
         for k in range(len(self.worlds)):
             # each world drawn at its own grid cell, as in the browser lab; body transforms are relative to it
             log(Paths.world(k), rr.Transform3D(translation=offsets[k]), static=True)
@@ -274,6 +282,10 @@ class Recorder:
                 if k == 0:
                     for u in range(min(NUM_LATENT_PLOTTED, lat.shape[1])):
                         scalars(f"{Paths.LATENT_NEURONS}/unit_{u}", lat[:, u])
+        if all(f.tiles is not None for f in frames):
+            for k in range(n_k):
+                scalars(Paths.series("tile", k), np.stack([f.tiles[k] for f in frames]))
+            self._log_tiles({tuple(int(x) for x in f.tiles[k]) for f in frames for k in range(n_k)})
         scalars(Paths.STEP, [f.step for f in frames])
         scalars(Paths.ITERATION, [np.nan if f.iteration is None else f.iteration for f in frames])
         for name in dict.fromkeys(n for f in frames for n in f.rewards):
@@ -282,6 +294,25 @@ class Recorder:
             scalars(Paths.status(key), [f.status.get(key, np.nan) for f in frames])
         self.rec.flush()
         self.frames += len(frames)
+
+    def _log_tiles(self, tiles: set[tuple[int, int]]) -> None:
+        """The ground under the shown worlds, as meshes of the tiles they stood on (a grid's whole ground is
+        millions of cells; replays rebuild it from the spec in the meta entry)."""
+        from ..terrain import grid_from_spec
+
+        new = tiles - self._tiles_logged
+        if not new:
+            return
+        if self._grid is None:
+            self._grid = grid_from_spec(self.terrain)
+        for r, c in sorted(new):
+            verts, faces = self._grid.tile_mesh(r, c)
+            self.rec.log(
+                f"{Paths.TERRAIN}/tile_{r}_{c}",
+                rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, albedo_factor=[0.55, 0.6, 0.65]),
+                static=True,
+            )
+        self._tiles_logged |= new
 
     def flush(self) -> None:
         """Write what is buffered now (a reader then sees every frame so far)."""

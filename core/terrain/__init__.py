@@ -36,6 +36,29 @@ def is_preset(name: str, level: int | None) -> bool:
     return name in TERRAINS and (level is None or name not in TYPES)
 
 
+def build_grid(name: str, level: int | None, grid: GridCfg) -> TerrainGrid | None:
+    """The grid `name` at `level` stands for (None for a preset): what an env and a replay both build."""
+    if is_preset(name, level):
+        return None
+    if name == GRID:
+        return TerrainGrid.curriculum(grid)
+    return TerrainGrid.single(grid, name, level or 0)
+
+
+def terrain_spec(name: str, level: int | None, grid: GridCfg) -> dict | None:
+    """The ground as JSON (a recording's): None for a preset, else what `grid_from_spec` rebuilds it from."""
+    from dataclasses import asdict
+
+    return None if is_preset(name, level) else {"name": name, "level": level, "grid": asdict(grid)}
+
+
+def grid_from_spec(spec: dict | None) -> TerrainGrid | None:
+    """Rebuild a recorded ground (the tiles' shapes are seeded, so it is the same ground)."""
+    if not spec:
+        return None
+    return build_grid(spec["name"], spec.get("level"), GridCfg(**spec.get("grid", {})))
+
+
 __all__ = [
     "DEFAULT_PROPORTIONS",
     "GRID",
@@ -45,6 +68,9 @@ __all__ = [
     "TerrainCfg",
     "TerrainGrid",
     "apply_terrain",
+    "build_grid",
+    "grid_from_spec",
+    "terrain_spec",
     "check_terrain",
     "check_type",
     "get_terrain",

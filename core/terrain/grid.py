@@ -219,6 +219,23 @@ class TerrainGrid:
                 setattr(g, attr, getattr(geom, attr))
             g.material = geom.material
 
+    def tile_mesh(
+        self, row: int, col: int, cell: float = 0.2, margin: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A triangle mesh of a tile's surface (vertices (n, 3) [m], faces (m, 3)) sampled every `cell` [m],
+        `margin` [m] beyond its edges: what the page and a recording draw of the ground."""
+        cx, cy = self.centres[row, col, :2]
+        half = self.cfg.tile_m / 2 + margin
+        ticks = np.arange(-half, half + 1e-9, max(cell, self.cfg.cell_m))
+        x, y = np.meshgrid(cx + ticks, cy + ticks)
+        z = self.height_at(np.stack([x, y], axis=-1))
+        n = len(ticks)
+        verts = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+        i = np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]
+        a, b, c, d = i, i + 1, i + n, i + n + 1
+        faces = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)]).reshape(-1, 3)
+        return verts.astype(np.float32), faces.astype(np.int32)
+
     def describe(self) -> dict:
         """The grid as data (a recording or a report keeps it)."""
         return {

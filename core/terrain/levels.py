@@ -25,6 +25,8 @@ import numpy as np
 from .grid import TerrainGrid
 
 REASSIGN = ("uniform", "histogram")
+TERRAIN_LABELS = ("terrain type", "terrain level")
+"""the page's controls that send the selected world to a terrain type or a level of the grid"""
 
 
 @dataclass
@@ -171,3 +173,25 @@ class LevelCurriculum:
     def take_events(self) -> LevelEvents:
         ev, self.events = self.events, LevelEvents()
         return ev
+
+
+def terrain_controls(levels: LevelCurriculum | None) -> list:
+    """The page's terrain controls, on a curriculum grid: a type and a level for the selected world."""
+    from ..commands import Control
+
+    if levels is None:
+        return []
+    types = tuple(levels.grid.types)
+    kind, level = TERRAIN_LABELS
+    return [
+        Control(kind, "dropdown", options=types, default=types[0], folder="Terrain"),
+        Control(level, "slider", 0, levels.top, 1, 0, folder="Terrain", refreshed=True),
+    ]
+
+
+def tile_values(grid: TerrainGrid | None, frame, k: int) -> dict[str, float | str]:
+    """The terrain controls' values for shown world k of `frame` (its tile's type and level)."""
+    if grid is None or frame.tiles is None:
+        return {}
+    row, col = (int(x) for x in frame.tiles[k])
+    return {TERRAIN_LABELS[0]: grid.columns[col], TERRAIN_LABELS[1]: float(row)}
