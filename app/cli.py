@@ -500,16 +500,24 @@ class ExportHtml:
 
 @dataclass
 class Report:
-    """Write a report: `leglab report gaits` trains and compares INL and two IML baselines (reports/gaits/)."""
+    """Write a report: `leglab report gaits` trains and compares INL and two IML baselines (reports/gaits/);
+    `leglab report terrain` trains the INL trot on the terrain grid with the level curriculum and DR, and
+    evaluates it on every terrain type (reports/terrain/)."""
 
-    name: tyro.conf.Positional[Literal["gaits"]]
+    name: tyro.conf.Positional[Literal["gaits", "terrain"]]
     quick: bool = False
-    """a smoke-sized budget (1 seed, 40 iterations × 256 worlds) that finishes within 10 minutes on 2 cores"""
+    """a smoke-sized budget that finishes within 10 minutes on 2 cores (gaits: 1 seed, 40 iterations × 256
+    worlds; terrain: 6 iterations × 128 worlds, levels 0 and 9)"""
+    env_steps: int | None = None
+    """terrain: the training budget in env steps (default 20 M, the issue's target)"""
+    seed: int = 0
+    """terrain: the training seed"""
     seeds: int | None = None
     """seeds per method on trot (default 3; --quick 1)"""
-    out: Path = Path("reports/gaits")
+    out: Path | None = None
+    """default reports/<name>"""
     runs: Path | None = None
-    """where the report's training runs live (default runs/report_gaits, or runs/report_gaits_quick)"""
+    """where the report's training runs live (default runs/report_<name>, or runs/report_<name>_quick)"""
     iterations: int | None = None
     """override the PPO iterations per run"""
     num_envs: int | None = None
@@ -531,6 +539,18 @@ class Report:
     def __call__(self) -> None:
         from .outputs.report import ReportPlan, command_line, run_report
 
+        out = self.out or Path("reports") / self.name
+        runs = self.runs or Path("runs") / (
+            f"report_{self.name}_quick" if self.quick else f"report_{self.name}"
+        )
+        if self.name == "terrain":
+            from .bench.throughput import limit_sps
+            from .outputs.terrain_report import TerrainPlan, run_terrain_report
+
+            plan = TerrainPlan.make(self.quick, self.env_steps, self.num_envs, self.seed)
+            lim = limit_sps("quadruped", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
+            run_terrain_report(plan, out, runs, command_line(ARGV), lim)
+            return
         plan = ReportPlan.make(
             self.quick,
             self.seeds,
@@ -543,8 +563,7 @@ class Report:
             self.conditioned_factor,
             self.iml_seeds,
         )
-        runs = self.runs or Path("runs") / ("report_gaits_quick" if self.quick else "report_gaits")
-        run_report(plan, self.out, runs, command_line(ARGV), self.quick)
+        run_report(plan, out, runs, command_line(ARGV), self.quick)
 
 
 Commands = (

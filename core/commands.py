@@ -108,6 +108,12 @@ class VelocityCommand:
         """worlds whose velocity command ramps towards `drive_target`"""
         self.drive_stamp = np.zeros(num_envs, dtype=np.float64)
         """wall time of each world's last drive message (a page that went quiet lets go: `release_stale`)"""
+        self.heading_mode = bool(cfg.heading)
+        """yaw-rate commands steer to a drawn heading (CommandCfg.heading, resolved by the env)"""
+        self.heading = np.zeros(num_envs, dtype=np.float32)
+        """the heading each steering world was told to walk in [rad]"""
+        self.steering = np.zeros(num_envs, dtype=bool)
+        """worlds whose yaw-rate command comes from their heading"""
 
     def gait_index(self, gait: str) -> int:
         if gait not in self.gait_names:
@@ -123,10 +129,23 @@ class VelocityCommand:
         for j, f in enumerate(COMMANDS):  # column by column, in table order (the draws' order is fixed)
             self.values[ids, j] = r.uniform(*getattr(c, f.name), k)
             if j == VELOCITY_COLUMNS - 1:
-                self.cmd[ids[r.random(k) < c.standing_fraction]] = 0.0
+                standing = r.random(k) < c.standing_fraction
+                self.cmd[ids[standing]] = 0.0
+        if self.heading_mode:
+            self.heading[ids] = r.uniform(-np.pi, np.pi, k)
+            self.steering[ids] = ~standing
         if gait:
             self.change_gait(ids)
         self.timer[ids] = 0.0
+
+    def steer(self, yaw: np.ndarray) -> None:
+        """Heading commands: each steering world's yaw-rate command turns it towards its heading."""
+        s = self.steering & ~self.held & self.resample
+        if not self.heading_mode or not s.any():
+            return
+        err = np.angle(np.exp(1j * (self.heading[s] - yaw[s])))
+        lo, hi = self.cfg.yaw
+        self.cmd[s, 2] = np.clip(self.cfg.heading_gain * err, lo, hi)
 
     def _drawable(self, ids: np.ndarray) -> np.ndarray:
         """The worlds of `ids` whose commands may be drawn: none while held (eval), never a user's."""

@@ -34,6 +34,13 @@ class CommandCfg:
     """time between command resamples [s]"""
     standing_fraction: float = 0.1
     """fraction of resamples that command zero velocity"""
+    heading: bool | None = None
+    """legged_gym's heading commands: each draw picks a heading and the yaw-rate command steers to it,
+    ω = clip(heading_gain · (heading − yaw)), so a robot walks away from its start in a line rather than
+    in a circle of radius v/ω (the level curriculum promotes on distance from the start). None: on for the
+    terrain grid, off elsewhere"""
+    heading_gain: float = 0.5
+    """yaw-rate command per radian of heading error [1/s]"""
     gaits: tuple[str, ...] = ()
     """gaits drawn per world at each reset and at random times within an episode, which makes the policy
     gait-conditioned (the gait is in its observation); empty keeps every world on `EnvCfg.gait`"""

@@ -63,6 +63,9 @@ class VelocityEnv(VecEnv):
         self.max_episode_length = int(round(cfg.episode_s / self.dt))
         self.episode_length_buf = torch.zeros(self.num_envs, dtype=torch.long)
         self.command = VelocityCommand(cfg.commands, self.num_envs, cfg.gait, self.gait_names, self.rng)
+        self.command.heading_mode = (
+            cfg.terrain == GRID if cfg.commands.heading is None else cfg.commands.heading
+        )
         self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
         """nominal period of each gait [s], indexed like the gait tables"""
@@ -286,6 +289,7 @@ class VelocityEnv(VecEnv):
         self.clock = np.mod(self.clock + cycles, 1.0).astype(np.float32)
         self.blend.advance(cycles)
         self.command.tick(self.dt)
+        self.command.steer(self.yaw)
         self.heading_target = self.heading_target + self.command.cmd[:, 2] * self.dt
         self.episode_length_buf += 1
         self.last_a_ff = self.a_ff

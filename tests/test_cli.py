@@ -72,6 +72,10 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["report", "gaits", "--gaits", "pace"], "must include trot"),
         (["bench", "--browser", "--changes", "0"], "--changes must be at least 1"),
         (["train", "--env-steps", "0"], "--env-steps must be positive"),
+        (["train", "--terrain", "moss", "--level", "3"], "--level applies to a terrain type"),
+        (["train", "--terrain", "stairs_up", "--level", "10"], "terrain_level must be in 0..9"),
+        (["eval", "--run-dir", "runs/none", "--terrain", "lava", "--level", "2"], "valid terrains"),
+        (["report", "terrain", "--env-steps", "0"], "--env-steps must be positive"),
         (
             ["train", "--env-steps", "100", "--iterations", "2"],
             "give one of --minutes, --iterations or --env-steps",
@@ -150,3 +154,76 @@ def test_bench_splits_an_iteration_into_rollout_and_update(capsys):
     assert res["collect_s_per_it"] > 0 and res["update_s_per_it"] > 0
     assert 0 < res["update_share"] < 1
     assert res["train_ratio"] <= res["ratio_ceiling_with_this_update"] * 1.1
+
+
+def test_eval_on_a_terrain_type_and_level_reports_them(tiny_run):
+    r = run(
+        "eval",
+        "--run-dir",
+        str(tiny_run),
+        "--seconds",
+        "1",
+        "--num-envs",
+        "4",
+        "--terrain",
+        "stairs_down",
+        "--level",
+        "3",
+        "--dr",
+        "--json",
+    )
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    assert res["terrain"] == "stairs_down" and res["level"] == 3 and res["dr"] is True
+    assert EVAL_KEYS <= set(res)
+
+
+@pytest.mark.slow
+def test_bench_terrain_measures_the_grid_against_its_own_limit(capsys):
+    args = ["bench", "--terrain", "--num-envs", "32", "--seconds", "0.5", "--iterations", "1", "--json"]
+    assert main(args) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    for key in (
+        "terrain_limit_sps",
+        "terrain_env_sps",
+        "terrain_train_sps",
+        "dr_fields_limit_sps",
+        "dr_env_sps",
+    ):
+        assert res[key] > 0, key
+    assert res["limit_sps"] > 0 and res["terrain_env_ratio"] == pytest.approx(
+        res["terrain_env_sps"] / res["terrain_limit_sps"]
+    )
+
+
+@pytest.mark.slow
+def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
+    out, runs = tmp_path / "terrain", tmp_path / "runs"
+    assert (
+        main(["report", "terrain", "--quick", "--num-envs", "64", "--out", str(out), "--runs", str(runs)])
+        == 0
+    )
+    s = json.loads((out / "summary.json").read_text())
+    assert set(s["per_terrain"]) == {
+        "flat",
+        "slope_up",
+        "slope_down",
+        "rough",
+        "stairs_up",
+        "stairs_down",
+        "obstacles",
+        "waves",
+        "gravel",
+        "stones",
+    }
+    assert all(set(v) == {"0", "9"} for v in s["per_terrain"].values())
+    assert len(s["mean_level_by_steps"]) == 6 and s["mean_level_by_steps"][-1][0] == s["env_steps"]
+    assert (out / "levels.png").stat().st_size > 10_000
+    text = (out / "README.md").read_text()
+    assert "| stairs_up |" in text and "not reached" in text
+    # a second call reuses the run: no training, the same curve
+    assert (
+        main(["report", "terrain", "--quick", "--num-envs", "64", "--out", str(out), "--runs", str(runs)])
+        == 0
+    )
+    assert json.loads((out / "summary.json").read_text())["train_wall_s_this_call"] == 0.0

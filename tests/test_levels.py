@@ -108,3 +108,22 @@ def test_histogram_is_reported_per_type():
 def test_unknown_reassignment_lists_the_valid_ones():
     with pytest.raises(ValueError, match="valid: uniform, histogram"):
         LevelCfg(reassign="random").validate()
+
+
+def test_heading_commands_steer_the_yaw_rate_to_a_drawn_heading():
+    import torch
+
+    from leglab.core.config import EnvCfg
+    from leglab.core.env import VelocityEnv
+
+    grid = GridCfg(rows=2, cols=2, proportions={"flat": 1}, tile_m=8.0)
+    env = VelocityEnv(EnvCfg(num_envs=16, terrain="grid", grid=grid, seed=2))
+    c = env.command
+    assert c.heading_mode and not VelocityEnv(EnvCfg(num_envs=2)).command.heading_mode
+    env.step(torch.zeros(16, 12))
+    s = c.steering
+    err = np.angle(np.exp(1j * (c.heading - env.yaw)))
+    # the command turns each steering world towards its heading (and a standing world stays still)
+    assert s.sum() >= 10
+    np.testing.assert_allclose(c.cmd[s, 2], np.clip(0.5 * err[s], -1.0, 1.0), atol=0.06)
+    assert np.all(c.cmd[~s, :2] == 0)
