@@ -18,19 +18,14 @@ from ..robots import get_robot
 from . import gaits, imitation
 from .commands import VelocityCommand
 from .config import EnvCfg
+from .ground import Ground
 from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, ObsLayout
 from .randomization import DomainRandomizer
 from .rewards import build_terms
 from .sim import BatchSim, build_model, mujoco_id
 from .state import TaskState
 from .stride import StrideMap
-from .terrain import GRID, TerrainCfg, TerrainGrid, build_grid, get_terrain, is_preset, terrain_spec
-from .terrain.levels import LevelCurriculum, terrain_controls
-
-FELL_THROUGH_M = 0.3
-"""a trunk this far below the ground under its feet fell through the terrain [m]"""
-LAUNCHED_M_S = 20.0
-"""a trunk faster than this was launched by a terrain edge [m/s]"""
+from .terrain import GRID
 
 
 def yaw_of(quat: np.ndarray) -> np.ndarray:
@@ -129,65 +124,27 @@ class VelocityEnv(VecEnv):
 
     # -- the gait clock and the feedforward --------------------------------------------------------
     def _make_ground(self) -> None:
-        """The preset terrain, or the terrain grid (and on 'grid' the level curriculum) of `cfg.terrain`."""
-        cfg, n = self.cfg, self.cfg.num_envs
-        self.grid: TerrainGrid | None = None
-        self.levels: LevelCurriculum | None = None
-        if is_preset(cfg.terrain, cfg.terrain_level):
-            self.terrain = get_terrain(cfg.terrain)
-        else:
-            # a name and no friction of its own: the grid is the ground
-            self.terrain = TerrainCfg(cfg.terrain)
-            self.grid = build_grid(cfg.terrain, cfg.terrain_level, cfg.grid)
-            if cfg.terrain == GRID:
-                self.levels = LevelCurriculum(cfg.curriculum, self.grid, n, self.rng)
-        self.origin = np.zeros((n, 3))
-        """where each world's episode started: its tile's centre on a grid [m]"""
-        self.cmd_dist = np.zeros(n)
-        """the distance this episode's commands asked for so far [m]"""
-        self.track_err = np.zeros(n)
-        """the planar velocity error summed over this episode [m/s · s]"""
-        self.terrain_faults = 0
-        """worlds reset because they fell through the ground or were launched by it"""
-        self.off_map = 0
-        """worlds that walked off the grid"""
+        """The preset terrain, or the terrain grid (with the level curriculum on 'grid') of `cfg.terrain`."""
+        self.ground = Ground(self.cfg, self.rng)
+        self.terrain, self.grid, self.levels = self.ground.preset, self.ground.grid, self.ground.levels
 
     def terrain_spec(self) -> dict | None:
         """The ground as JSON, for a recording (None on a preset)."""
-        return terrain_spec(self.cfg.terrain, self.cfg.terrain_level, self.cfg.grid)
+        return self.ground.spec()
 
     def tiles_of(self, worlds: np.ndarray) -> np.ndarray | None:
         """(k, 2) the tile (row = level, column) each of `worlds` started its episode on; None off a grid."""
-        if self.grid is None:
-            return None
-        if self.levels is not None:
-            return np.stack([self.levels.level[worlds], self.levels.col[worlds]], axis=1)
-        rows, cols = self.grid.tile_levels.shape
-        return np.tile([rows // 2, cols // 2], (len(worlds), 1))
+        return self.ground.tiles_of(worlds)
 
     def terrain_controls(self) -> list:
         """The page's terrain controls (on a curriculum grid; none otherwise)."""
-        return terrain_controls(self.levels)
+        return self.ground.controls()
 
     def send_to(self, worlds: np.ndarray, kind: str | None = None, level: float | None = None) -> int:
         """Move worlds to a terrain type and/or level of the curriculum grid and restart them there (the
         page's terrain controls); returns how many moved."""
-        lv = self.levels
-        if lv is None:
-            raise ValueError("this lab's ground is not the terrain grid (--terrain grid)")
         worlds = np.asarray(worlds, np.int64)
-        if kind is not None:
-            if kind not in self.grid.types:
-                raise ValueError(
-                    f"no terrain type {kind!r} on this grid; its types: {', '.join(self.grid.types)}"
-                )
-            cols = np.flatnonzero(self.grid.col_type == self.grid.types.index(kind))
-            lv.col[worlds] = cols[worlds % len(cols)]
-            lv.type_of[worlds] = self.grid.col_type[lv.col[worlds]]
-        if level is not None:
-            if not np.isfinite(level):
-                raise ValueError(f"terrain level must be a number, got {level}")
-            lv.level[worlds] = int(np.clip(round(level), 0, lv.top))
+        self.ground.move(worlds, kind, level)
         self.reset_now(worlds)
         return int(worlds.size)
 
@@ -296,8 +253,7 @@ class VelocityEnv(VecEnv):
         self.last_dq = self.dq
         self._compute_phase()
         self._read_state()
-        self.cmd_dist += np.linalg.norm(self.cmd[:, :2], axis=1) * self.dt
-        self.track_err += np.linalg.norm(self.base_lin_vel[:, :2] - self.cmd[:, :2], axis=1) * self.dt
+        self.ground.track(self.cmd, self.base_lin_vel, self.dt)
 
         reward = np.zeros(self.num_envs, np.float32)
         self.last_rewards = {}
@@ -312,15 +268,9 @@ class VelocityEnv(VecEnv):
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.cfg.min_height
-        if self.grid is not None:
-            faults = (self.height < -FELL_THROUGH_M) | (
-                np.linalg.norm(self.world_lin_vel, axis=1) > LAUNCHED_M_S
-            )
-            off = ~self.grid.on_grid(self.sim.qpos[:, :2])
-            self.terrain_faults += int(faults.sum())
-            self.off_map += int(off.sum())
-            unstable = np.union1d(unstable, np.flatnonzero(faults))
-            terminated |= faults | off
+        faults, off = self.ground.faults(self.height, self.world_lin_vel, self.sim.qpos[:, :2])
+        unstable = np.union1d(unstable, np.flatnonzero(faults))  # fell through or launched: reset, counted
+        terminated |= faults | off
         if self.cfg.reference_termination:  # DeepMimic's early termination: strayed from the reference
             strayed = np.sqrt(np.mean(np.square(self.q0 + self.a_ff - self.q), axis=1))
             terminated |= strayed > self.cfg.reference_termination
@@ -333,8 +283,9 @@ class VelocityEnv(VecEnv):
         if ids.size:
             self.unstable_count += unstable.size
             extras["episode"] = self._episode_log(ids, unstable.size)
-            if self.levels is not None:
-                self._judge_levels(ids, time_out[ids] & ~terminated[ids])
+            lived = self.episode_length_buf.numpy()[ids] * self.dt
+            timed_out = time_out[ids] & ~terminated[ids]
+            self.ground.judge(ids, self.sim.qpos[ids, :2], self.cmd[ids, :2], lived, timed_out, self.dt)
             self.reset_worlds(ids)
             self.command.sample(ids)
             self._compute_phase()
@@ -355,23 +306,8 @@ class VelocityEnv(VecEnv):
         log["Episode_Termination/time_out"] = float(np.sum(self.time_out[ids] & ~self.terminated[ids]))
         log["Episode_Termination/unstable"] = float(n_unstable)
         log["Metrics/unstable_resets_total"] = float(self.unstable_count)
-        if self.grid is not None:
-            log["Metrics/terrain_faults_total"] = float(self.terrain_faults)
-            log["Metrics/off_map_total"] = float(self.off_map)
-        if self.levels is not None:
-            log["Curriculum/mean_level"] = self.levels.mean_level()
-            for name, v in self.levels.mean_level_by_type().items():
-                log[f"Curriculum/level_{name}"] = v
+        log |= self.ground.log()
         return log
-
-    def _judge_levels(self, ids: np.ndarray, timed_out: np.ndarray) -> None:
-        """The level curriculum's verdict on worlds `ids`, whose episodes just ended (before their reset)."""
-        lived = self.episode_length_buf.numpy()[ids] * self.dt
-        walked = np.linalg.norm(self.sim.qpos[ids, :2] - self.origin[ids, :2], axis=1)
-        lv = self.levels
-        asked = lv.commanded(self.cmd_dist[ids], self.cmd[ids, :2], lived, self.cfg.episode_s)
-        err = self.track_err[ids] / np.maximum(lived, self.dt)
-        lv.update(ids, walked, asked, timed_out, err)
 
     # -- state -------------------------------------------------------------------------------------
     def reset_worlds(self, ids: np.ndarray) -> None:
@@ -380,15 +316,7 @@ class VelocityEnv(VecEnv):
             return
         qpos = np.tile(self.sim.qpos0, (k, 1))
         qpos[:, 2] = self.robot.base_height + 0.03 + self.terrain.roughness_cm / 100.0
-        if self.grid is not None:
-            # the start platform of the world's tile, a little off its centre
-            if self.levels is not None:
-                self.origin[ids] = self.levels.origins(ids)
-            else:
-                rows, cols = self.grid.tile_levels.shape
-                self.origin[ids] = self.grid.centres[rows // 2, cols // 2]
-            qpos[:, :2] = self.origin[ids, :2] + self.rng.uniform(-0.3, 0.3, (k, 2))
-            qpos[:, 2] += self.grid.height_at(qpos[:, :2])
+        self.ground.spawn(ids, qpos, self.rng)
         yaw = self.rng.uniform(-np.pi, np.pi, k)
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
         qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
@@ -404,8 +332,6 @@ class VelocityEnv(VecEnv):
         self.u[ids] = 0.0
         self.air_time[ids] = 0.0
         self.heading_target[ids] = yaw
-        self.cmd_dist[ids] = 0.0
-        self.track_err[ids] = 0.0
         if self.dr is not None:
             self.friction[ids] = self.rng.uniform(*self.friction_range, k)
             self._friction_field[ids[:, None], self._foot_geom_ids[None, :], 0] = self.friction[ids, None]
@@ -444,10 +370,8 @@ class VelocityEnv(VecEnv):
         self.sensordata = s.sensordata
         self.q = s.qpos[:, 7:].astype(np.float32)
         self.dq = s.qvel[:, 6:].astype(np.float32)
-        self.height = s.qpos[:, 2].astype(np.float32)
-        if self.grid is not None:  # above the ground under the feet (a step under the trunk is not a fall)
-            ground = self.grid.height_at(self.site_xpos[:, self.foot_site_ids, :2]).mean(axis=1)
-            self.height = (s.qpos[:, 2] - ground).astype(np.float32)
+        feet_xy = self.site_xpos[:, self.foot_site_ids, :2]
+        self.height = self.ground.height_above(s.qpos[:, 2], feet_xy).astype(np.float32)
         self.projected_gravity = projected_gravity(s.qpos[:, 3:7]).astype(np.float32)
         self.up_z = -self.projected_gravity[:, 2]
         self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)
@@ -511,22 +435,5 @@ class VelocityEnv(VecEnv):
     def _observations(self) -> TensorDict:
         clean = self.actor_obs.compute(self.state)
         critic = torch.from_numpy(np.concatenate([clean, self.privileged_obs.compute(self.state)], axis=1))
-        actor = torch.from_numpy(self._noisy(clean) if self.dr is not None else clean)
+        actor = torch.from_numpy(self.dr.noisy(clean, self.actor_obs) if self.dr is not None else clean)
         return TensorDict({"actor": actor, "critic": critic}, batch_size=[self.num_envs])
-
-    def _noisy(self, obs: np.ndarray) -> np.ndarray:
-        """The actor's observation with domain randomization's sensor noise (the critic's stays clean)."""
-        obs = obs.copy()
-        c = self.cfg.dr
-        for name, scale in (
-            ("base_ang_vel", c.noise_gyro),
-            ("joint_pos", c.noise_joint_pos),
-            ("joint_vel", c.noise_joint_vel),
-        ):
-            if scale:
-                cols = self.actor_obs.slice(name)
-                term_scale = next(t.scale for t in self.actor_obs.terms if t.name == name)
-                obs[:, cols] += self.dr.noise((self.num_envs, cols.stop - cols.start), scale) * np.asarray(
-                    term_scale
-                )
-        return obs

@@ -197,8 +197,22 @@ class DomainRandomizer:
             self.next_push[due] = time_s[due] + c.push_interval_s
         return due
 
-    def noise(self, shape: tuple[int, ...], scale: float) -> np.ndarray:
-        return self.rng.uniform(-scale, scale, shape).astype(np.float32)
+    def noisy(self, obs: np.ndarray, layout) -> np.ndarray:
+        """The actor's observation (laid out by `layout`, an ObsLayout) with sensor noise on the gyro and the
+        joints, in each term's units before its scale; the critic's copy stays clean."""
+        obs = obs.copy()
+        c = self.cfg
+        for name, scale in (
+            ("base_ang_vel", c.noise_gyro),
+            ("joint_pos", c.noise_joint_pos),
+            ("joint_vel", c.noise_joint_vel),
+        ):
+            if scale:
+                cols = layout.slice(name)
+                term_scale = np.asarray(next(t.scale for t in layout.terms if t.name == name), np.float32)
+                noise = self.rng.uniform(-scale, scale, (obs.shape[0], cols.stop - cols.start))
+                obs[:, cols] += noise.astype(np.float32) * term_scale
+        return obs
 
     def privileged(self) -> np.ndarray:
         """Every drawn value per world (N, k), for the critic."""

@@ -228,8 +228,8 @@ class Trainer:
             "mean_level_by_type": lv.mean_level_by_type(),
             "histogram": lv.histogram(),
             "events": asdict(ev),
-            "terrain_faults_total": self.env.terrain_faults,
-            "off_map_total": self.env.off_map,
+            "terrain_faults_total": self.env.ground.faults_total,
+            "off_map_total": self.env.ground.off_map,
         }
         try:
             with (self.run_dir / "levels.jsonl").open("a") as f:
@@ -305,6 +305,8 @@ class Trainer:
                 f"it {it:5d} | reward {rew:7.2f} | ep len {length:6.1f} | {stats.steps_per_s / 1e3:5.1f}k steps/s"
                 f" | {int(left // 60)}:{int(left % 60):02d} left | {100 * frac:3.0f}%"
             )
+            if stats.mean_level is not None:
+                line += f" | terrain level {stats.mean_level:.2f}"
             end = "\r" if sys.stdout.isatty() else "\n"
             if sys.stdout.isatty() or it % 10 == 0 or frac >= 1.0:
                 print(line, end=end, flush=True)

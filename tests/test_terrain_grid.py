@@ -149,14 +149,14 @@ def test_unknown_terrain_and_misplaced_levels_are_clear_errors():
 def test_worlds_start_on_their_tiles_and_stand_there():
     env = VelocityEnv(EnvCfg(num_envs=20, terrain="grid", grid=GridCfg(cols=10), seed=3))
     lv = env.levels
-    assert np.allclose(env.origin, lv.origins(np.arange(20)))
-    assert np.all(np.abs(env.sim.qpos[:, :2] - env.origin[:, :2]) <= 0.3 + 1e-9)
+    assert np.allclose(env.ground.origin, lv.origins(np.arange(20)))
+    assert np.all(np.abs(env.sim.qpos[:, :2] - env.ground.origin[:, :2]) <= 0.3 + 1e-9)
     env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
     for _ in range(50):
         env.step(torch.zeros(20, 12))
     # standing on their platforms at the tiles' heights, whatever the level
     assert np.all(np.abs(env.height - env.robot.base_height) < 0.1)
-    assert env.unstable_count == 0 and env.terrain_faults == 0
+    assert env.unstable_count == 0 and env.ground.faults_total == 0
 
 
 def test_a_world_that_falls_through_the_ground_resets_and_is_counted():
@@ -167,7 +167,7 @@ def test_a_world_that_falls_through_the_ground_resets_and_is_counted():
     qpos[1, 2] -= 2.0  # under the heightfield
     env.sim.set_state(np.array([1]), qpos[1:2], np.zeros((1, env.sim.model.nv)))
     env.step(torch.zeros(4, 12))
-    assert env.terrain_faults == 1 and env.terminated[1] and not env.terminated[[0, 2, 3]].any()
+    assert env.ground.faults_total == 1 and env.terminated[1] and not env.terminated[[0, 2, 3]].any()
     assert np.isfinite(env.sim.qpos).all() and env.height[1] > 0.2  # back on its platform
     assert env.unstable_count == 1
 
@@ -176,7 +176,7 @@ def test_single_type_terrain_puts_every_world_on_the_centre_tile():
     env = VelocityEnv(EnvCfg(num_envs=6, terrain="slope_down", terrain_level=9))
     assert env.levels is None and env.grid.tile_levels.shape == (5, 5)
     centre = env.grid.centres[2, 2]
-    assert np.allclose(env.origin, centre) and centre[2] == pytest.approx(0.4 * 3.0)
+    assert np.allclose(env.ground.origin, centre) and centre[2] == pytest.approx(0.4 * 3.0)
     assert np.all(env.sim.qpos[:, 2] > centre[2] + 0.2)
 
 
