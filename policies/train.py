@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
 import torch
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils import logger as rsl_logger
@@ -93,6 +94,9 @@ class LeglabRunner(OnPolicyRunner):
         d = self.alg.save()
         d["iter"] = self.current_learning_iteration
         d["infos"] = infos
+        levels = getattr(self.env, "levels", None)
+        if levels is not None:  # a resumed curriculum run goes on from the levels it had
+            d["terrain_levels"] = levels.state()
         try:
             save_atomic(d, Path(path))
         except OSError as e:
@@ -107,6 +111,10 @@ class LeglabRunner(OnPolicyRunner):
         d = load_checkpoint(Path(path))
         if self.alg.load(d, load_cfg, strict):
             self.current_learning_iteration = d["iter"]
+        levels = getattr(self.env, "levels", None)
+        if levels is not None and "terrain_levels" in d:
+            levels.load_state(d["terrain_levels"])
+            self.env.reset_now(np.arange(self.env.num_envs))  # every world onto its tile
         return d.get("infos")
 
 

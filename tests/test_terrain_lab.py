@@ -138,3 +138,24 @@ def test_the_page_draws_the_terrain_and_the_curriculum_panel(browser, tmp_path):
                         clicked = True
                     time.sleep(0.2)
     assert np.abs(shots["grid"] - shots["flat"]).mean() > 3.0
+
+
+def test_a_resumed_curriculum_run_goes_on_from_its_levels(tmp_path):
+    from leglab.policies.train import Trainer
+
+    cfg = EnvCfg(num_envs=16, terrain="grid", grid=SMALL_GRID)
+    first = Trainer(cfg, PPOCfg(num_steps_per_env=8), tmp_path / "run", quiet=True)
+    first.env.levels.level[:] = np.arange(16) % 10  # as if learned
+    first.run(iterations=1)
+    saved = first.env.levels.state()
+    again = Trainer(
+        EnvCfg(num_envs=16, terrain="grid", grid=SMALL_GRID),
+        PPOCfg(num_steps_per_env=8),
+        tmp_path / "run",
+        resume=True,
+        quiet=True,
+    )
+    assert again.env.levels.state() == saved
+    env = again.env
+    tiles = env.tiles_of(np.arange(16))
+    assert np.allclose(env.ground.origin, env.grid.centres[tiles[:, 0], tiles[:, 1]])

@@ -170,6 +170,26 @@ class LevelCurriculum:
     def mean_level_by_type(self) -> dict[str, float]:
         return {name: float(self.level[self.type_of == t].mean()) for t, name in enumerate(self.grid.types)}
 
+    def state(self) -> dict[str, list[int]]:
+        """Each world's level and column, as plain lists (a checkpoint keeps them; `weights_only` loads them)."""
+        return {"level": self.level.tolist(), "col": self.col.tolist()}
+
+    def load_state(self, state: dict) -> None:
+        """Take back `state()`; a checkpoint of another grid or world count is a ValueError."""
+        level, col = np.asarray(state["level"], np.int64), np.asarray(state["col"], np.int64)
+        if level.shape != self.level.shape or col.shape != self.col.shape:
+            raise ValueError(
+                f"the checkpoint's curriculum has {level.size} worlds, this run {self.level.size}"
+            )
+        if (
+            level.min(initial=0) < 0
+            or level.max(initial=0) > self.top
+            or col.max(initial=0) >= len(self.grid.columns)
+        ):
+            raise ValueError("the checkpoint's curriculum does not fit this terrain grid")
+        self.level[:], self.col[:] = level, col
+        self.type_of = self.grid.col_type[self.col]
+
     def take_events(self) -> LevelEvents:
         ev, self.events = self.events, LevelEvents()
         return ev
