@@ -72,8 +72,8 @@ def test_each_type_keeps_its_heights_in_range_at_both_ends(kind, level):
         assert -amp - 1e-9 <= lo and hi <= amp + 1e-9 and (amp == 0 or hi > 0.9 * amp)
     elif kind == "gravel":
         assert lo == 0.0 and 0.5 * T.lerp(T.GRAVEL_M, d) < hi <= T.lerp(T.GRAVEL_M, d)
-    elif kind == "stones":
-        assert hi == 0.0 and lo == -T.STONE_PIT_M
+    elif kind == "stones":  # level 0's 5 cm gaps are narrower than a cell: they close in the heightfield
+        assert hi == 0.0 and lo == (0.0 if level == 0 else -T.STONE_PIT_M)
 
 
 @pytest.mark.parametrize("boxes", [False, True])
@@ -188,3 +188,16 @@ def test_old_rough_preset_is_the_rough_type_at_level_zero():
     assert preset.max() <= 0.02 and tile.max() <= 0.02
     assert preset.max() > 0.019 and tile.max() > 0.019
     assert EnvCfg(terrain="rough").terrain_level is None  # old runs: the preset
+
+
+@pytest.mark.parametrize("level", [4, 9])
+def test_stepping_stones_lie_one_gap_apart_from_the_platform_on(level):
+    g = one_tile("stones", level, boxes=True)
+    m, d = compiled(g)
+    stone, gap = T.lerp(T.STONE_M, level / 9), T.lerp(T.GAP_M, level / 9)
+    platform = stone + gap + stone / 2
+    for k in range(2):  # the gap after the platform, then after the first ring of stones
+        edge = platform + k * (stone + gap)
+        assert ray_down(m, d, edge - 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
+        assert ray_down(m, d, edge + gap / 2, 0.0) == pytest.approx(-T.STONE_PIT_M, abs=1e-6)
+        assert ray_down(m, d, edge + gap + 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)

@@ -135,9 +135,12 @@ class TerrainGrid:
         """(k, 6): centre x, centre y, bottom z, top z, half x, half y [m]"""
         self.surface = self.heights.copy()
         """the ground's top at every vertex, boxes included (ny, nx) [m]"""
+        # drawn into the heightfield, a box covers the vertices within half a cell of it: a gap narrower than
+        # a cell (the easiest stepping stones') closes instead of becoming a trench a cell wide on each side
+        grow = 0.0 if cfg.boxes else cell / 2 - 1e-9
         for bx, by, _, hi, hx, hy in self.boxes:
-            i0, i1 = np.searchsorted(self.ys, [by - hy, by + hy])
-            j0, j1 = np.searchsorted(self.xs, [bx - hx, bx + hx])
+            i0, i1 = np.searchsorted(self.ys, [by - hy - grow, by + hy + grow])
+            j0, j1 = np.searchsorted(self.xs, [bx - hx - grow, bx + hx + grow])
             self.surface[i0:i1, j0:j1] = np.maximum(self.surface[i0:i1, j0:j1], hi)
         if not cfg.boxes:  # the boxes become heightfield cells
             self.heights, self.boxes, self.box_tiles = self.surface, self.boxes[:0], []

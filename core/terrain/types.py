@@ -49,6 +49,7 @@ GAP_M = (0.05, 0.4)
 """gap between stepping stones [m]"""
 STONE_PIT_M = 0.5
 """depth of the pit between stepping stones [m]"""
+# the start platform of `stones` is its middle 3 × 3 stones joined (1.0-1.25 m half side), not PLATFORM_HALF_M
 
 
 def lerp(r: tuple[float, float], d: float) -> float:
@@ -165,22 +166,26 @@ def gravel(x, y, d, side, rng) -> Tile:
 
 
 def stones(x, y, d, side, rng) -> Tile:
-    # a pit with square stones on a lattice, level with the platform and the rim
+    # a pit with square stones on a lattice of pitch stone + gap centred on the tile; the platform is the
+    # middle 3 × 3 stones joined, so the first ring of stones lies one gap from its edge, as all the others
     stone, gap = lerp(STONE_M, d), lerp(GAP_M, d)
-    rim = STEP_WIDTH_M
+    pitch = stone + gap
+    # rings of stones out to a rim at least a tread wide, which starts one gap past the last ring
+    n = max(int((side / 2 - STEP_WIDTH_M - stone / 2) // pitch), 1)
+    platform, rim = pitch + stone / 2, n * pitch + stone / 2 + gap
     h = np.full_like(x, -STONE_PIT_M)
-    h[_cheb(x, y) <= PLATFORM_HALF_M] = 0.0
-    h[_cheb(x, y) >= side / 2 - rim] = 0.0
-    pitch, boxes = stone + gap, []
-    n = int((side / 2 - rim) // pitch) + 1
-    for i in range(-n, n + 1):
-        for j in range(-n, n + 1):
-            cx, cy = i * pitch, j * pitch
-            if max(abs(cx), abs(cy)) < PLATFORM_HALF_M:
-                continue
-            if max(abs(cx), abs(cy)) + stone / 2 > side / 2 - rim:
-                continue
-            boxes.append((cx, cy, -STONE_PIT_M, 0.0, stone / 2, stone / 2))
+    h[_cheb(x, y) >= side / 2] = 0.0  # the tile's edge meets its neighbours at 0
+    pit = -STONE_PIT_M
+    boxes = [
+        (i * pitch, j * pitch, pit, 0.0, stone / 2, stone / 2)
+        for i in range(-n, n + 1)
+        for j in range(-n, n + 1)
+        if max(abs(i), abs(j)) > 1  # the middle 3 × 3 are the platform
+    ]
+    boxes.append((0.0, 0.0, pit, 0.0, platform, platform))
+    mid, half = (rim + side / 2) / 2, (side / 2 - rim) / 2  # the rim: four boxes
+    boxes += [(0.0, s * mid, pit, 0.0, side / 2, half) for s in (-1, 1)]
+    boxes += [(s * mid, 0.0, pit, 0.0, half, rim) for s in (-1, 1)]
     return Tile(h, boxes)
 
 
