@@ -8,6 +8,7 @@ retrained, and an interrupted one resumes. Levels over steps come from the run's
 from __future__ import annotations
 
 import json
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -132,12 +133,15 @@ def run_terrain_report(plan: TerrainPlan, out: Path, runs: Path, command: str, l
     summary = {
         "command": command,
         "plan": plan.__dict__ | {"levels": list(plan.levels)},
-        "machine": {"processor": platform.processor() or platform.machine(), "limit_sps": limit_sps},
+        "machine": {"processor": processor(), "limit_sps": limit_sps},
         "train_wall_s_this_call": train_s,
         "env_steps": curve[-1]["env_steps"] if curve else 0,
         "mean_level_by_steps": [[r["env_steps"], r["mean_level"]] for r in curve],
         "mean_level_by_type_final": curve[-1]["by_type"] if curve else {},
         "final_mean_level": curve[-1]["mean_level"] if curve else None,
+        "mean_level_at_target_steps": next(
+            (r["mean_level"] for r in reversed(curve) if r["env_steps"] <= TARGET_STEPS), None
+        ),
         "max_mean_level": max((r["mean_level"] for r in curve), default=None),
         "steps_to_mean_level_5": reached,
         "meets_level_target": reached is not None and reached <= TARGET_STEPS,
@@ -157,6 +161,17 @@ def run_terrain_report(plan: TerrainPlan, out: Path, runs: Path, command: str, l
     return summary
 
 
+def processor() -> str:
+    """The CPU's model name (Linux), else what `platform` knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip() + f", {os.cpu_count()} cores"
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def plot_levels(summary: dict, curve: list[dict], path: Path) -> None:
     import matplotlib
 
@@ -174,6 +189,7 @@ def plot_levels(summary: dict, curve: list[dict], path: Path) -> None:
     a.axhline(TARGET_LEVEL, color="grey", lw=0.8)
     a.axvline(TARGET_STEPS / 1e6, color="grey", lw=0.8)
     a.set_xscale("symlog", linthresh=1.0)
+    a.set_xlim(0.0, SEED003_POINTS[0][0] / 1e6 * 1.4)
     a.set_xlabel("env steps [M]")
     a.set_ylabel("mean terrain level (0-9)")
     a.legend(fontsize=8)
@@ -213,7 +229,8 @@ def readme(s: dict) -> str:
         f"- Training: {plan['num_envs']} worlds, seed {plan['seed']}, the mixed grid (10 levels × 20 columns of "
         "8 m tiles), the level curriculum with its three fixes (`--curriculum fair`), heading commands and "
         f"domain randomization on; {s['env_steps'] / 1e6:.2f} M env steps.",
-        f"- Mean level: {_f(s['final_mean_level'])} at the end (highest {_f(s['max_mean_level'])}); the target "
+        f"- Mean level: {_f(s['mean_level_at_target_steps'])} at {TARGET_STEPS / 1e6:.0f} M env steps, "
+        f"{_f(s['final_mean_level'])} at the end (highest {_f(s['max_mean_level'])}); the target "
         f"is ≥ {TARGET_LEVEL:.0f} within {TARGET_STEPS / 1e6:.0f} M env steps: "
         + (f"reached at {reached / 1e6:.2f} M." if reached else "**not reached**."),
         "- Survival at level 3 (target ≥ 0.9 on every type): " + survival_line(s),
