@@ -140,8 +140,10 @@ class VelocityCommand:
 
     def steer(self, yaw: np.ndarray) -> None:
         """Heading commands: each steering world's yaw-rate command turns it towards its heading."""
+        if not self.heading_mode:
+            return
         s = self.steering & ~self.held & self.resample
-        if not self.heading_mode or not s.any():
+        if not s.any():
             return
         err = np.angle(np.exp(1j * (self.heading[s] - yaw[s])))
         lo, hi = self.cfg.yaw

@@ -160,11 +160,9 @@ class VelocityEnv(VecEnv):
         if self.terrain.friction is not None:
             self.friction[:] = self.terrain.friction
         # domain randomisation: foot friction per world (feet have priority, so theirs is used)
-        fr = self.sim.batch.expand("geom_friction")
-        for s in self.robot.foot_geoms:
-            fr[:, mujoco_id(model, "geom", s), 0] = self.friction
-        self._friction_field = fr
         self._foot_geom_ids = np.array([mujoco_id(model, "geom", s) for s in self.robot.foot_geoms])
+        self._friction_field = self.sim.batch.expand("geom_friction")
+        self._friction_field[:, self._foot_geom_ids, 0] = self.friction[:, None]
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
         self.trunk_body = int(model.jnt_bodyid[0])
@@ -174,9 +172,8 @@ class VelocityEnv(VecEnv):
         """world velocities of the feet over the last env step (N, feet, 3) [m/s]"""
         self.dr = None
         if self.cfg.dr.enabled:
-            feet = [mujoco_id(model, "geom", s) for s in self.robot.foot_geoms]
             floor = [mujoco_id(model, "geom", self.robot.floor_geom)]
-            self.dr = DomainRandomizer(self.cfg.dr, self.sim, feet, floor, self.rng)
+            self.dr = DomainRandomizer(self.cfg.dr, self.sim, self._foot_geom_ids.tolist(), floor, self.rng)
 
     def set_terrain(self, name: str) -> None:
         """Move every world onto another terrain (a curriculum stage); all worlds restart."""
@@ -269,7 +266,8 @@ class VelocityEnv(VecEnv):
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.cfg.min_height
         faults, off = self.ground.faults(self.height, self.world_lin_vel, self.sim.qpos[:, :2])
-        unstable = np.union1d(unstable, np.flatnonzero(faults))  # fell through or launched: reset, counted
+        if faults.any():  # fell through or launched: reset and counted as unstable
+            unstable = np.union1d(unstable, np.flatnonzero(faults))
         terminated |= faults | off
         if self.cfg.reference_termination:  # DeepMimic's early termination: strayed from the reference
             strayed = np.sqrt(np.mean(np.square(self.q0 + self.a_ff - self.q), axis=1))
@@ -370,8 +368,9 @@ class VelocityEnv(VecEnv):
         self.sensordata = s.sensordata
         self.q = s.qpos[:, 7:].astype(np.float32)
         self.dq = s.qvel[:, 6:].astype(np.float32)
-        feet_xy = self.site_xpos[:, self.foot_site_ids, :2]
-        self.height = self.ground.height_above(s.qpos[:, 2], feet_xy).astype(np.float32)
+        self.height = self.ground.height_above(s.qpos[:, 2], self.site_xpos, self.foot_site_ids).astype(
+            np.float32
+        )
         self.projected_gravity = projected_gravity(s.qpos[:, 3:7]).astype(np.float32)
         self.up_z = -self.projected_gravity[:, 2]
         self.base_lin_vel = s.sensordata[:, self.linvel_idx].astype(np.float32)

@@ -55,22 +55,22 @@ class Ground:
         self.track_err[ids] = 0.0
         if self.grid is None:
             return
-        if self.levels is not None:
-            self.origin[ids] = self.levels.origins(ids)
-        else:
-            rows, cols = self.grid.tile_levels.shape
-            self.origin[ids] = self.grid.centres[rows // 2, cols // 2]
+        tiles = self.tiles_of(ids)
+        self.origin[ids] = self.grid.centres[tiles[:, 0], tiles[:, 1]]
         qpos[:, :2] = self.origin[ids, :2] + rng.uniform(-SPAWN_SPREAD_M, SPAWN_SPREAD_M, (ids.size, 2))
         qpos[:, 2] += self.grid.height_at(qpos[:, :2])
 
-    def height_above(self, trunk_z: np.ndarray, feet_xy: np.ndarray) -> np.ndarray:
-        """Trunk height above the ground under the feet (N,) [m]: a step under the trunk is not a fall."""
+    def height_above(self, trunk_z: np.ndarray, site_xpos: np.ndarray, feet: list[int]) -> np.ndarray:
+        """Trunk height above the ground under the feet (sites `feet` of `site_xpos`) (N,) [m]: a step under
+        the trunk is not a fall. Off a grid, the trunk's own height."""
         if self.grid is None:
             return trunk_z
-        return trunk_z - self.grid.height_at(feet_xy).mean(axis=1)
+        return trunk_z - self.grid.height_at(site_xpos[:, feet, :2]).mean(axis=1)
 
     def track(self, cmd: np.ndarray, base_lin_vel: np.ndarray, dt: float) -> None:
         """One step of what the curriculum judges: distance asked for, planar velocity error."""
+        if self.levels is None:  # only the curriculum reads them
+            return
         self.cmd_dist += np.linalg.norm(cmd[:, :2], axis=1) * dt
         self.track_err += np.linalg.norm(base_lin_vel[:, :2] - cmd[:, :2], axis=1) * dt
 
@@ -132,7 +132,6 @@ class Ground:
                 )
             cols = np.flatnonzero(self.grid.col_type == self.grid.types.index(kind))
             lv.col[worlds] = cols[worlds % len(cols)]
-            lv.type_of[worlds] = self.grid.col_type[lv.col[worlds]]
         if level is not None:
             if not np.isfinite(level):
                 raise ValueError(f"terrain level must be a number, got {level}")

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from .sim import BatchSim
@@ -229,9 +228,3 @@ class DomainRandomizer:
             ],
             axis=1,
         ).astype(np.float32)
-
-
-def _check_gains(model: mujoco.MjModel) -> None:
-    """Kp/Kd randomization scales position actuators' gains (force = kp (ctrl − q) − kd q̇)."""
-    if not np.all(model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE):
-        raise ValueError("dr.kp_scale and dr.kd_scale need position (affine-bias) actuators")

@@ -70,6 +70,7 @@ def record_session(
             rate_hz=rate_hz,
             max_bytes=None if max_gb is None else max_gb * 1e9,
             terrain=env.terrain_spec(),
+            grid=env.grid,
         )
         stream.add_sink(recorder)
     return stream, recorder

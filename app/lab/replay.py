@@ -30,6 +30,12 @@ class ReplaySource:
         self.times = np.array([f.t for f in self.frames])
         self.mailbox = LatestFrame()
         self._grid = None
+        # the recorded mean terrain level per iteration (a curriculum session's status); frames never change
+        self._levels = {
+            f.iteration: f.status["mean_level"]
+            for f in self.frames
+            if f.iteration is not None and np.isfinite(f.status.get("mean_level", np.nan))
+        }
         self.index = 0
         self.speed = 1.0
         self.paused = threading.Event()
@@ -49,12 +55,8 @@ class ReplaySource:
         grid = self.terrain
         if grid is None or self.recording.terrain.get("name") != "grid":
             return None
-        seen = {}
-        for f in self.frames:
-            if f.iteration is not None and "mean_level" in f.status and np.isfinite(f.status["mean_level"]):
-                seen[f.iteration] = f.status["mean_level"]
         upto = self.frames[: self.index + 1]
-        return replay_histogram(grid, upto), list(seen), list(seen.values())
+        return replay_histogram(grid, upto), list(self._levels), list(self._levels.values())
 
     @property
     def duration(self) -> float:

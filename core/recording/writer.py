@@ -78,8 +78,10 @@ class Recorder:
         rate_hz: float | None = None,
         max_bytes: float | None = None,
         terrain: dict | None = None,
+        grid=None,
     ):
-        """`terrain`: the ground's spec (core.terrain.terrain_spec), None on a preset."""
+        """`terrain`: the ground's spec (core.terrain.terrain_spec), None on a preset; `grid`: that ground
+        built (the env's), else it is rebuilt from the spec when the first tile is logged."""
         if rate_hz is not None and not rate_hz > 0:
             raise ValueError(f"the recording rate must be positive [Hz], got {rate_hz}")
         if max_bytes is not None and not max_bytes > 0:
@@ -93,7 +95,7 @@ class Recorder:
         self.gait_names = tuple(gait_names)
         self.terrain = terrain
         self._tiles_logged: set[tuple[int, int]] = set()
-        self._grid = None
+        self._grid = grid
         self.names = [
             mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or f"body{b}" for b in range(model.nbody)
         ]

@@ -92,10 +92,13 @@ class LevelCurriculum:
         order = [c[k] for k in range(max(map(len, by_type))) for c in by_type if k < len(c)]
         self.col = np.array(order)[np.arange(num_worlds) % cols]
         """each world's terrain column"""
-        self.type_of = grid.col_type[self.col]
-        """each world's terrain type index into grid.types"""
         self.level = rng.integers(0, min(cfg.start_max_level, self.top) + 1, num_worlds)
         self.events = LevelEvents()
+
+    @property
+    def type_of(self) -> np.ndarray:
+        """each world's terrain type, an index into grid.types (its column's)"""
+        return self.grid.col_type[self.col]
 
     def origins(self, ids: np.ndarray) -> np.ndarray:
         """Tile centres (k, 3) worlds `ids` start from, at their current levels."""
@@ -132,8 +135,9 @@ class LevelCurriculum:
         ev.spared += int(spared.sum())
         ev.demoted_fell += int((down & ~timed_out).sum())
         ev.demoted_short += int((down & timed_out).sum())
+        kinds = self.type_of[ids]
         for t, name in enumerate(self.grid.types):
-            mine = self.type_of[ids] == t
+            mine = kinds == t
             if mine.any():
                 moved = ev.per_type.setdefault(name, [0, 0])
                 moved[0] += int(up[mine].sum())
@@ -151,16 +155,18 @@ class LevelCurriculum:
         if self.cfg.reassign == "uniform":
             return self.rng.integers(0, self.top + 1, ids.size)
         out = self.rng.integers(0, self.top + 1, ids.size)
+        type_of = self.type_of
         for k, i in enumerate(ids):
             if self.rng.random() >= self.cfg.reassign_uniform_share:
-                same = np.flatnonzero(self.type_of == self.type_of[i])
+                same = np.flatnonzero(type_of == type_of[i])
                 out[k] = before[self.rng.choice(same)]
         return out
 
     def histogram(self) -> dict[str, list[int]]:
         """Worlds per level (0..top), per terrain type."""
+        type_of = self.type_of
         return {
-            name: np.bincount(self.level[self.type_of == t], minlength=self.top + 1).tolist()
+            name: np.bincount(self.level[type_of == t], minlength=self.top + 1).tolist()
             for t, name in enumerate(self.grid.types)
         }
 
@@ -168,7 +174,8 @@ class LevelCurriculum:
         return float(self.level.mean())
 
     def mean_level_by_type(self) -> dict[str, float]:
-        return {name: float(self.level[self.type_of == t].mean()) for t, name in enumerate(self.grid.types)}
+        type_of = self.type_of
+        return {name: float(self.level[type_of == t].mean()) for t, name in enumerate(self.grid.types)}
 
     def state(self) -> dict[str, list[int]]:
         """Each world's level and column, as plain lists (a checkpoint keeps them; `weights_only` loads them)."""
@@ -188,7 +195,6 @@ class LevelCurriculum:
         ):
             raise ValueError("the checkpoint's curriculum does not fit this terrain grid")
         self.level[:], self.col[:] = level, col
-        self.type_of = self.grid.col_type[self.col]
 
     def take_events(self) -> LevelEvents:
         ev, self.events = self.events, LevelEvents()
