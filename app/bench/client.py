@@ -56,8 +56,10 @@ class PageClient:
         self.ws.send(message if isinstance(message, bytes) else msgspec.msgpack.encode(message))
 
     def set_value(self, label: str, value) -> None:
-        """What a page sends when its user changes the control labelled `label`."""
-        self.send({"type": "GuiUpdateMessage", "uuid": self.controls[label], "updates": {"value": value}})
+        """What a page sends when its user changes the control labelled `label`.
+
+        The controls arrive one message at a time, so this waits for the label as a user waits to see it."""
+        self.send({"type": "GuiUpdateMessage", "uuid": self.wait_for(label), "updates": {"value": value}})
 
     def wait_for(self, label: str, timeout: float = 30.0) -> str:
         deadline = time.time() + timeout
