@@ -15,6 +15,7 @@ from ..core.config import ACTIONS, ActionCfg, EnvCfg
 from ..core.terrain.levels import LevelCfg
 from ..policies.checkpoints import CheckpointError
 from ..policies.evaluate import EvalCommand
+from .robots_cmd import Robots
 
 
 @dataclass
@@ -22,9 +23,12 @@ class Task:
     """The task flags `train` and `serve` share; defaults and checks are EnvCfg's own."""
 
     robot: str = EnvCfg.robot
-    """robot id (see leglab.robots)"""
-    gait: str = EnvCfg.gait
-    """gait id (stand, step, trot, pace, bound, pronk for a quadruped)"""
+    """a built-in robot (`leglab robots` lists them) or an MJCF/URDF file, whose legs are detected"""
+    robot_cfg: Path | None = None
+    """with a robot file: an override file (`leglab robots inspect FILE` writes one to edit)"""
+    gait: str | None = None
+    """gait id (stand, step, trot, pace, bound, pronk for a quadruped; stand, step, walk, level_walk, march,
+    jump, hop for a biped; stand, step, walk for other leg counts); default trot, or walk without one"""
     gaits: tuple[str, ...] = ()
     """train one gait-conditioned policy over these gaits, drawn per world (e.g. --gaits step trot pace
     bound pronk); the page's gait dropdown then switches its gait live"""
@@ -50,9 +54,15 @@ class Task:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
         if self.action not in ACTIONS:
             raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
+        from ..core.gaits import gait_names_for
+        from ..robots import get_robot
+
+        legs = get_robot(self.robot, self.robot_cfg).num_feet
+        gait = self.gait or (EnvCfg.gait if EnvCfg.gait in gait_names_for(legs) else "walk")
         cfg = EnvCfg(
             robot=self.robot,
-            gait=self.gait,
+            robot_cfg=str(self.robot_cfg) if self.robot_cfg else None,
+            gait=gait,
             num_envs=self.num_envs,
             seed=self.seed,
             action=ActionCfg(kind=self.action),
@@ -98,6 +108,7 @@ class Train(Task):
         from ..policies.methods import get_method
         from ..policies.ppo_cfg import PPOCfg
         from ..policies.train import Trainer, default_run_dir
+        from ..robots import get_robot
         from .lab.live import SHOWN_WORLDS, follow_training, record_session
 
         if sum(x is not None for x in (self.minutes, self.iterations, self.env_steps)) > 1:
@@ -109,7 +120,8 @@ class Train(Task):
         cfg = self.env_cfg()
         get_method(self.method)
         name = self.action if self.method == "inl" else self.method
-        run_dir = self.run_dir or default_run_dir(self.robot, cfg.gait_label, name)
+        robot = get_robot(cfg.robot, cfg.robot_cfg).name
+        run_dir = self.run_dir or default_run_dir(robot, cfg.gait_label, name)
         minutes = self.minutes
         if self.iterations is None and self.env_steps is None and minutes is None:
             minutes = 3.0
@@ -126,8 +138,8 @@ class Train(Task):
         follow_training(trainer, stream, recorder)
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
-        gait = "+".join(self.gaits) if self.gaits else self.gait
-        print(f"training {self.robot} {gait} ({name}) with {self.num_envs} worlds → {run_dir}")
+        gait = "+".join(self.gaits) if self.gaits else cfg.gait
+        print(f"training {robot} {gait} ({name}) with {self.num_envs} worlds → {run_dir}")
         try:
             ckpt = trainer.run(minutes=minutes, iterations=self.iterations, env_steps=self.env_steps)
         finally:
@@ -231,15 +243,26 @@ class Sim2sim:
 
         from ..deploy.metadata import read_metadata
         from ..deploy.sim2sim import sim2sim
-        from ..robots import get_robot
+        from ..robots import ROBOTS, get_robot, is_robot_path
 
         if self.command.terrain not in (None, "flat"):
             raise ValueError("sim2sim runs on the model file's own ground; --terrain is not supported")
         onnx = self.run_dir if self.run_dir.suffix == ".onnx" else self.run_dir / "policy.onnx"
         meta = read_metadata(onnx)
         mjcf = self.robot
+        if (
+            mjcf is not None
+            and is_robot_path(str(mjcf))
+            and not mjcf.read_text().lstrip().startswith("<mujoco")
+        ):
+            mjcf = get_robot(str(mjcf)).xml  # a user's URDF: the model leglab built from it
         if mjcf is None:
-            robot = get_robot(meta["robot"]["name"])
+            run_cfg = onnx.parent / "config.json"
+            if meta["robot"]["name"] not in ROBOTS and run_cfg.is_file():  # a detected robot: the run's file
+                env = json.loads(run_cfg.read_text())["env"]
+                robot = get_robot(env["robot"], env.get("robot_cfg"))
+            else:
+                robot = get_robot(meta["robot"]["name"])
             mjcf = robot.mjcf if robot.mjcf else robot.xml
         cmd = {k: v for k, v in asdict(self.command).items() if k not in ("gait", "terrain", "level", "dr")}
         t0 = time.perf_counter()
@@ -280,6 +303,9 @@ class Bench:
     """Throughput in env steps/s: the physics limit, the env step, and the full PPO loop."""
 
     robot: str = "quadruped"
+    """a built-in robot or an MJCF/URDF file (its physics limit is its own)"""
+    robot_cfg: Path | None = None
+    """with a robot file: its override file"""
     num_envs: int = 512
     seconds: float = 5.0
     """measuring time per stage [s]"""
@@ -313,7 +339,9 @@ class Bench:
         if self.browser:
             from .bench.browser import browser_bench, print_browser_bench
 
-            cfg = EnvCfg(robot=self.robot, num_envs=self.num_envs)
+            cfg = EnvCfg(
+                robot=self.robot, robot_cfg=self.robot_cfg and str(self.robot_cfg), num_envs=self.num_envs
+            )
             res = browser_bench(
                 cfg,
                 changes=self.changes,
@@ -337,6 +365,7 @@ class Bench:
                 self.record,
                 self.clients,
                 self.terrain,
+                self.robot_cfg and str(self.robot_cfg),
             )
             print_bench(res)
         if self.json:
@@ -578,6 +607,7 @@ Commands = (
     | Annotated[Render, tyro.conf.subcommand("render")]
     | Annotated[ExportHtml, tyro.conf.subcommand("export-html")]
     | Annotated[Report, tyro.conf.subcommand("report")]
+    | Annotated[Robots, tyro.conf.subcommand("robots")]
 )
 
 

@@ -134,7 +134,9 @@ def gait_label(gait: str, gaits: tuple[str, ...]) -> str:
 @dataclass
 class EnvCfg:
     robot: str = "quadruped"
-    """robot id (see leglab.robots.ROBOTS)"""
+    """a built-in robot's id (see leglab.robots.ROBOTS), or the path of an MJCF/URDF file whose legs are detected"""
+    robot_cfg: str | None = None
+    """with a robot file: the override file `leglab robots inspect` wrote, edited (see leglab.robots.overrides)"""
     gait: str = "trot"
     """gait id (see leglab.core.gaits.GAITS)"""
     num_envs: int = 512
@@ -146,7 +148,8 @@ class EnvCfg:
     max_tilt_cos: float = 0.5
     """terminate when the trunk's up-axis z falls below this (60° tilt)"""
     min_height: float = 0.12
-    """terminate when the trunk falls below this height [m]"""
+    """terminate when the trunk falls below this height [m], for a robot standing 0.27 m tall (the default
+    quadruped's); another robot's threshold scales with its standing height (`min_height_for`)"""
     friction: tuple[float, float] = (0.4, 1.25)
     """per-world foot friction range (domain randomisation); a terrain with its own friction overrides it"""
     terrain: str = "flat"
@@ -174,6 +177,10 @@ class EnvCfg:
     action: ActionCfg = field(default_factory=ActionCfg)
     rewards: RewardCfg = field(default_factory=RewardCfg)
 
+    def min_height_for(self, base_height: float) -> float:
+        """The fall height [m] for a robot whose trunk stands `base_height` [m] high."""
+        return self.min_height * base_height / 0.27
+
     @property
     def gait_label(self) -> str:
         return gait_label(self.gait, self.commands.gaits)
@@ -183,7 +190,7 @@ class EnvCfg:
         from .gaits import GAIT_TABLES, get_gait
         from .terrain import check_terrain
 
-        legs = get_robot(self.robot).num_feet
+        legs = get_robot(self.robot, self.robot_cfg).num_feet
         for g in (self.gait, *self.commands.gaits):
             get_gait(g, legs)
         known = {g for table in GAIT_TABLES.values() for g in table}

@@ -45,7 +45,7 @@ class VelocityEnv(VecEnv):
         cfg.validate()
         self.cfg = cfg
         self.device = device
-        self.robot = get_robot(cfg.robot)
+        self.robot = get_robot(cfg.robot, cfg.robot_cfg)
         self.gait_names = gaits.gait_names_for(self.robot.num_feet)
         """the gaits this robot's leg count has; a gait index points into it"""
         self.rng = np.random.default_rng(cfg.seed)
@@ -62,14 +62,17 @@ class VelocityEnv(VecEnv):
             cfg.terrain == GRID if cfg.commands.heading is None else cfg.commands.heading
         )
         self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
+        self.gait_lift = gaits.gait_lifts(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
         """nominal period of each gait [s], indexed like the gait tables"""
 
         m = self.sim.model
         self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
-        limited = m.jnt_limited[1:].astype(bool)  # a joint without a range is not clipped
-        self.q_low = np.where(limited, m.jnt_range[1:, 0], -np.inf).astype(np.float32)
-        self.q_high = np.where(limited, m.jnt_range[1:, 1], np.inf).astype(np.float32)
+        self.min_height = cfg.min_height_for(self.robot.base_height)
+        jids = self.robot.joint_ids(m)
+        limited = m.jnt_limited[jids].astype(bool)  # a joint without a range is not clipped
+        self.q_low = np.where(limited, m.jnt_range[jids, 0], -np.inf).astype(np.float32)
+        self.q_high = np.where(limited, m.jnt_range[jids, 1], np.inf).astype(np.float32)
         self.foot_idx = np.concatenate([self.sim.sensor(s) for s in self.robot.foot_sensors])
         self.trunk_idx = self.sim.sensor(self.robot.trunk_sensor)
         self.undesired_idx = np.concatenate(
@@ -163,6 +166,9 @@ class VelocityEnv(VecEnv):
         self._foot_geom_ids = np.array([mujoco_id(model, "geom", s) for s in self.robot.foot_geoms])
         self._friction_field = self.sim.batch.expand("geom_friction")
         self._friction_field[:, self._foot_geom_ids, 0] = self.friction[:, None]
+        self.qadr, self.vadr = self.robot.joint_addresses(model)
+        """qpos and qvel columns of the actuated joints, in action order (a closed chain's passive joints and
+        the joints a detected robot holds sit among them)"""
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
         self.trunk_body = int(model.jnt_bodyid[0])
@@ -194,7 +200,7 @@ class VelocityEnv(VecEnv):
         self.duty = b.duty
         self.desired_contacts = b.desired_contact(self.phase)
         a = self.cfg.action
-        amp = a.amplitude * self.command.amplitude_scale * b.gain
+        amp = a.amplitude * self.command.amplitude_scale * b.gain * self.gait_lift[self.command.gait_idx]
         # the reference runs ahead of the schedule it is judged by, so PD-driven feet meet it on time
         ref_phase = np.mod(self.phase + a.phase_lead, 1.0) if a.phase_lead else self.phase
         self.lift = gaits.swing_lift(ref_phase, self.duty, a.swing_lead) * amp[:, None]
@@ -264,7 +270,7 @@ class VelocityEnv(VecEnv):
         reward *= self.cfg.rewards.scale
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
-        terminated |= self.height < self.cfg.min_height
+        terminated |= self.height < self.min_height
         faults, off = self.ground.faults(self.height, self.world_lin_vel, self.sim.qpos[:, :2])
         if faults.any():  # fell through or launched: reset and counted as unstable
             unstable = np.union1d(unstable, np.flatnonzero(faults))
@@ -317,10 +323,10 @@ class VelocityEnv(VecEnv):
         self.ground.spawn(ids, qpos, self.rng)
         yaw = self.rng.uniform(-np.pi, np.pi, k)
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
-        qpos[:, 7:] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
+        qpos[:, self.qadr] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
         qvel = self.rng.uniform(-0.2, 0.2, (k, self.sim.model.nv))
         self.sim.set_state(ids, qpos, qvel)
-        self.sim.ctrl[ids] = qpos[:, 7:]
+        self.sim.ctrl[ids] = qpos[:, self.qadr]
         self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
         self.episode_length_buf[torch.from_numpy(ids)] = 0
         self.clock[ids] = self.rng.random(k)
@@ -334,20 +340,20 @@ class VelocityEnv(VecEnv):
             self.friction[ids] = self.rng.uniform(*self.friction_range, k)
             self._friction_field[ids[:, None], self._foot_geom_ids[None, :], 0] = self.friction[ids, None]
             self.dr.draw(ids, self.sim.time[ids])
-            self.dr.start_targets(ids, qpos[:, 7:])
+            self.dr.start_targets(ids, qpos[:, self.qadr])
 
     def _start_on_reference(self, ids: np.ndarray) -> None:
         """DeepMimic's reference state initialisation: worlds `ids` (just reset, at a random phase) start in
         the reference's joint pose at that phase, the trunk moving at the reference's own velocity, the
         command (after `_compute_phase`)."""
         qpos, qvel = self.sim.qpos[ids].copy(), self.sim.qvel[ids].copy()
-        qpos[:, 7:] = np.clip(self.q0 + self.a_ff[ids], self.q_low, self.q_high)
+        qpos[:, self.qadr] = np.clip(self.q0 + self.a_ff[ids], self.q_low, self.q_high)
         c, yaw = self.command.cmd[ids], self.heading_target[ids]
         qvel[:, 0] = c[:, 0] * np.cos(yaw) - c[:, 1] * np.sin(yaw)
         qvel[:, 1] = c[:, 0] * np.sin(yaw) + c[:, 1] * np.cos(yaw)
         qvel[:, 5] = c[:, 2]
         self.sim.set_state(ids, qpos, qvel)
-        self.sim.ctrl[ids] = qpos[:, 7:]
+        self.sim.ctrl[ids] = qpos[:, self.qadr]
         self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
 
     def reset_now(self, ids: np.ndarray) -> TensorDict:
@@ -366,8 +372,8 @@ class VelocityEnv(VecEnv):
         """Read the sim into the env's arrays and the terms' `TaskState` (after `_compute_phase`)."""
         s = self.sim
         self.sensordata = s.sensordata
-        self.q = s.qpos[:, 7:].astype(np.float32)
-        self.dq = s.qvel[:, 6:].astype(np.float32)
+        self.q = s.qpos[:, self.qadr].astype(np.float32)
+        self.dq = s.qvel[:, self.vadr].astype(np.float32)
         self.height = self.ground.height_above(s.qpos[:, 2], self.site_xpos, self.foot_site_ids).astype(
             np.float32
         )

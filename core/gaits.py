@@ -20,6 +20,8 @@ class Gait:
     """phase offset of each leg, in the robot's `legs` order, in cycles"""
     duty: float
     """fraction of the cycle a foot is on the ground"""
+    lift: float = 1.0
+    """the feedforward's amplitude relative to the nominal one (a march lifts high, a level walk low)"""
 
 
 def _table(*gaits: Gait) -> dict[str, Gait]:
@@ -36,11 +38,17 @@ GAIT_TABLES: dict[int, dict[str, Gait]] = {
         Gait("bound", (0.0, 0.0, 0.5, 0.5), 0.5),
         Gait("pronk", (0.0, 0.0, 0.0, 0.0), 0.5),
     ),
-    # seed 000's biped gaits by instruction: stepping and walking alternate the legs, hopping keeps them together
+    # seed 000's six biped gaits by instruction (stepping, walking, level walking, march walking, jumping,
+    # hopping): the seed shows them as clips, so the tables are ours. The walks alternate the legs with a double
+    # support phase; a level walk keeps the feet low and the trunk level, a march lifts the knees high; a
+    # jump takes off from both feet with a long stance, a hop is a quick small spring on both.
     2: _table(
         Gait("stand", (0.0, 0.0), 1.0),
         Gait("step", (0.0, 0.5), 0.5),
         Gait("walk", (0.0, 0.5), 0.6),
+        Gait("level_walk", (0.0, 0.5), 0.65, lift=0.6),
+        Gait("march", (0.0, 0.5), 0.5, lift=1.6),
+        Gait("jump", (0.0, 0.0), 0.6, lift=1.3),
         Gait("hop", (0.0, 0.0), 0.5),
     ),
 }
@@ -56,9 +64,13 @@ def gait_names_for(num_legs: int) -> tuple[str, ...]:
 def _gaits_for(num_legs: int) -> dict[str, Gait]:
     if num_legs in GAIT_TABLES:
         return GAIT_TABLES[num_legs]
-    # any other leg count: legs alternate in two groups, or stand
-    alt = tuple(0.5 * (i % 2) for i in range(num_legs))
-    return _table(Gait("stand", (0.0,) * num_legs, 1.0), Gait("step", alt, 0.5))
+    # any other leg count: a symmetric walk in two alternating groups. Legs come in (left, right) pairs front
+    # to back, so neighbours alternate along each side and across (a hexapod's tripod gait)
+    if num_legs % 2 == 0:
+        alt = tuple(0.5 * ((i // 2 + i % 2) % 2) for i in range(num_legs))
+    else:
+        alt = tuple(0.5 * (i % 2) for i in range(num_legs))
+    return _table(Gait("stand", (0.0,) * num_legs, 1.0), Gait("step", alt, 0.5), Gait("walk", alt, 0.6))
 
 
 def get_gait(name: str, num_legs: int = 4) -> Gait:
@@ -75,6 +87,11 @@ def gait_tables(names: tuple[str, ...], num_legs: int = 4) -> tuple[np.ndarray, 
         np.array([g.offsets for g in gaits], dtype=np.float32).reshape(len(gaits), num_legs),
         np.array([g.duty for g in gaits], dtype=np.float32),
     )
+
+
+def gait_lifts(names: tuple[str, ...], num_legs: int = 4) -> np.ndarray:
+    """Each gait's amplitude relative to the nominal one (G,)."""
+    return np.array([get_gait(n, num_legs).lift for n in names], dtype=np.float32)
 
 
 def leg_phases(clock: np.ndarray, offsets: np.ndarray) -> np.ndarray:

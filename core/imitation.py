@@ -41,10 +41,11 @@ def reference_feet_table(
     dirs = np.asarray(robot.joint_dirs, np.float32)
     q0 = np.asarray(robot.default_pose, np.float32)
     table = np.zeros((LIFT_GRID.size, robot.num_feet, 3), np.float32)
+    qadr, _ = robot.joint_addresses(model)
     for k, lift in enumerate(LIFT_GRID):
         d.qpos[:] = qpos0
         d.qpos[:7] = (0, 0, 0, 1, 0, 0, 0)
-        d.qpos[7:] = q0 + dirs * lift
+        d.qpos[qadr] = q0 + dirs * lift
         mujoco.mj_kinematics(model, d)
         table[k] = d.site_xpos[foot_sites] - d.xpos[trunk]
     return table

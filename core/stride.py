@@ -37,14 +37,14 @@ class StrideMap:
         d = mujoco.MjData(model)
         d.qpos[:] = qpos0
         d.qpos[3:7] = (1, 0, 0, 0)  # a level trunk: world axes are the trunk's
-        d.qpos[7:] = robot.default_pose
+        qadr, dofs = robot.joint_addresses(model)  # the leg joints, in the policy's joint order
+        d.qpos[qadr] = robot.default_pose
         mujoco.mj_kinematics(model, d)
         mujoco.mj_comPos(model, d)
         trunk = model.jnt_bodyid[0]
         legs, nj = robot.num_feet, robot.num_joints
         self.feet = (d.site_xpos[foot_sites] - d.xpos[trunk])[:, :2].astype(np.float32)
         self.joints = np.zeros((2 * legs, nj), np.float32)
-        dofs = model.jnt_dofadr[1:]  # the leg joints, in the policy's joint order after the free joint
         owner = np.asarray(robot.leg_of_joint)
         jacp = np.zeros((3, model.nv))
         for leg, site in enumerate(foot_sites):

@@ -161,7 +161,7 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
         "evaluation": {
             "velocity_sensor": "local_linvel",
             "contact_threshold": 1.0,
-            "min_height": float(cfg.min_height),
+            "min_height": float(cfg.min_height_for(robot.base_height)),
             "max_tilt_cos": float(cfg.max_tilt_cos),
         },
     }

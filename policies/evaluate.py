@@ -143,7 +143,7 @@ def evaluate(
 def switch_cycle(run_dir: Path, first: str | None) -> list[str]:
     """The gaits an evaluation with gait changes goes through, starting at `first` (default: the run's)."""
     cfg = run_env_cfg(run_dir)
-    legs = get_robot(cfg.robot).num_feet
+    legs = get_robot(cfg.robot, cfg.robot_cfg).num_feet
     names = gaits.gait_names_for(legs)
     cycle = list(cfg.commands.gaits) or [g for g in names if gaits.get_gait(g, legs).duty < 1]
     first = first or cfg.gait

@@ -7,6 +7,7 @@ from functools import cached_property
 from pathlib import Path
 
 import mujoco
+import numpy as np
 
 HERE = Path(__file__).parent
 
@@ -47,7 +48,13 @@ class RobotCfg:
     floor_geom: str = "floor"
     """the ground geom a terrain replaces with its heightfield"""
     xml: str = ""
-    """the MJCF itself, when there is no file (a recorded or an inline robot)"""
+    """the MJCF itself, when there is no file (a recorded, a detected or an inline robot)"""
+    joint_legs: tuple[int, ...] = ()
+    """the leg index of each joint; empty: from the joint names' leg prefixes"""
+    lift_dirs: tuple[float, ...] = ()
+    """each joint's feedforward lift per unit amplitude; empty: from `swing_dirs` by position in the leg"""
+    source: str = ""
+    """the user's MJCF/URDF file this robot was detected from (leglab.robots.detect), if any"""
 
     def __post_init__(self) -> None:
         if len(self.default_pose) != self.num_joints:
@@ -58,7 +65,13 @@ class RobotCfg:
             if len(getattr(self, sensors)) != self.num_feet:
                 raise ValueError(f"{self.name}: {sensors} must name one per leg ({', '.join(self.legs)})")
         _ = self.leg_of_joint  # every joint must belong to a leg: raises otherwise
-        if 1.0 not in self.swing_dirs:
+        if self.lift_dirs:
+            if len(self.lift_dirs) != self.num_joints:
+                raise ValueError(
+                    f"{self.name}: lift_dirs has {len(self.lift_dirs)} values for {self.num_joints} joints"
+                )
+            _ = self.swing_joints
+        elif 1.0 not in self.swing_dirs:
             raise ValueError(f"{self.name}: swing_dirs needs one joint with direction 1 (the swing joint)")
 
     @property
@@ -71,7 +84,15 @@ class RobotCfg:
 
     @cached_property
     def leg_of_joint(self) -> tuple[int, ...]:
-        """The leg index of each joint, from the joint names' prefixes."""
+        """The leg index of each joint: `joint_legs`, else from the joint names' prefixes."""
+        if self.joint_legs:
+            if len(self.joint_legs) != self.num_joints or not all(
+                0 <= k < self.num_feet for k in self.joint_legs
+            ):
+                raise ValueError(
+                    f"{self.name}: joint_legs must give a leg in 0..{self.num_feet - 1} per joint"
+                )
+            return tuple(int(k) for k in self.joint_legs)
         out = []
         for j in self.joint_names:
             legs = [i for i, leg in enumerate(self.legs) if j.startswith(leg)]
@@ -82,7 +103,10 @@ class RobotCfg:
 
     @cached_property
     def joint_dirs(self) -> tuple[float, ...]:
-        """Each joint's feedforward lift per unit amplitude (its leg's `swing_dirs` by position in the leg)."""
+        """Each joint's feedforward lift per unit amplitude (`lift_dirs`, else its leg's `swing_dirs` by position
+        in the leg)."""
+        if self.lift_dirs:
+            return tuple(float(x) for x in self.lift_dirs)
         seen: dict[int, int] = {}
         out = []
         for leg in self.leg_of_joint:
@@ -93,17 +117,26 @@ class RobotCfg:
 
     @cached_property
     def swing_joints(self) -> tuple[int, ...]:
-        """Per leg, the joint whose flexion is the amplitude (the thigh of a three-joint leg)."""
-        dirs, legs = self.joint_dirs, self.leg_of_joint
-        return tuple(
-            next(j for j in range(self.num_joints) if legs[j] == k and dirs[j] == 1.0)
-            for k in range(self.num_feet)
-        )
+        """Per leg, the joint whose flexion is the amplitude (the thigh of a three-joint leg): its first joint
+        with lift direction ±1."""
+        dirs, legs = np.abs(self.joint_dirs), self.leg_of_joint
+        out = []
+        for k in range(self.num_feet):
+            own = [j for j in range(self.num_joints) if legs[j] == k and abs(dirs[j] - 1.0) < 1e-6]
+            if not own:
+                raise ValueError(
+                    f"{self.name}: leg {self.legs[k]!r} needs a joint with lift direction ±1 (the swing joint)"
+                )
+            out.append(own[0])
+        return tuple(out)
 
     def joint_short_names(self) -> list[str]:
         """Joint names without their leg prefix ("FL_thigh_joint" → "thigh"), for plot legends."""
         out = []
         for j, leg in zip(self.joint_names, self.leg_of_joint, strict=True):
+            if not j.startswith(self.legs[leg]):
+                out.append(j.removesuffix("_joint"))
+                continue
             short = j[len(self.legs[leg]) :].strip("_")
             out.append(short.removesuffix("_joint") or j)
         return out
@@ -133,11 +166,8 @@ class RobotCfg:
             raise ValueError(
                 f"{self.name}: MJCF has {model.nu} actuators, config lists {self.num_joints} joints"
             )
-        if model.nq != 7 + self.num_joints:
-            raise ValueError(
-                f"{self.name}: the model needs a free joint and the {self.num_joints} actuated joints alone "
-                f"(nq {model.nq}, expected {7 + self.num_joints})"
-            )
+        if model.njnt == 0 or model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"{self.name}: the model's first joint must be the trunk's free joint")
         for i, jname in enumerate(self.joint_names):
             jid = model.actuator_trnid[i, 0]
             actual = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, jid)
@@ -152,6 +182,16 @@ class RobotCfg:
                 model.actuator_forcelimited[i] = 1
                 model.actuator_forcerange[i] = (-self.torque_limits[i], self.torque_limits[i])
         return model
+
+    def joint_addresses(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+        """qpos and qvel addresses of the actuated joints, in action order (other joints may sit between)."""
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names]
+        if min(ids) < 0:
+            raise ValueError(f"{self.name}: the model lacks joint {self.joint_names[ids.index(min(ids))]!r}")
+        return model.jnt_qposadr[ids].astype(np.int64), model.jnt_dofadr[ids].astype(np.int64)
+
+    def joint_ids(self, model: mujoco.MjModel) -> np.ndarray:
+        return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names])
 
     def to_dict(self) -> dict:
         """JSON-ready, with the MJCF text inlined: a recording replays the robot without its file."""

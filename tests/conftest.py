@@ -10,6 +10,8 @@ import pytest
 import leglab  # noqa: F401  (sets MUJOCO_GL before any test loads mujoco)
 from leglab.robots import RobotCfg, register_robot
 
+sys.path.insert(0, str(Path(__file__).parent))  # the inline robot toys (robot_fixtures.py) import by name
+
 
 @pytest.fixture
 def tiny_mjcf() -> str:

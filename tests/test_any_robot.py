@@ -21,13 +21,21 @@ from leglab.robots import register_robot
 def test_the_toy_biped_has_its_own_counts(toy):
     # the lift's own joint pattern, without the stride the feedforward adds to it by default
     env = VelocityEnv(EnvCfg(robot="toy_biped", gait="walk", num_envs=4, action=ActionCfg(stride=0.0)))
-    assert env.num_actions == 4 and env.gait_names == ("stand", "step", "walk", "hop")
+    assert env.num_actions == 4 and env.gait_names == (
+        "stand",
+        "step",
+        "walk",
+        "level_walk",
+        "march",
+        "jump",
+        "hop",
+    )
     assert env.phase.shape == (4, 2) and env.contacts.shape == (4, 2) and env.a_ff.shape == (4, 4)
     # the walk alternates the legs, and each leg's feedforward lifts its own hip and folds its own knee
     assert np.all(env.gait_offsets[env.gait_names.index("walk")] == [0.0, 0.5])
     lifted = env.lift[:, 0] > 0
     assert np.allclose(env.a_ff[:, 1], -2 * env.a_ff[:, 0]) and np.all(env.a_ff[lifted, 0] > 0)
-    with pytest.raises(ValueError, match="valid gaits: stand, step, walk, hop"):
+    with pytest.raises(ValueError, match="valid gaits: stand, step, walk, level_walk, march, jump, hop"):
         VelocityEnv(EnvCfg(robot="toy_biped", gait="trot", num_envs=2))
 
 

@@ -28,14 +28,19 @@ def _timed(fn, seconds: float) -> tuple[int, float]:
 
 
 def limit_sps(
-    robot: str, num_envs: int, decimation: int, seconds: float, bound: float | None = None
+    robot: str,
+    num_envs: int,
+    decimation: int,
+    seconds: float,
+    bound: float | None = None,
+    robot_cfg: str | None = None,
 ) -> float:
     """Batch stepping of the same model on all cores at the same decimation, nothing else.
 
     With `bound`, joint targets are q0 + bound·tanh(N(0, 1)), drawn ahead of time: the same target
     distribution the env bench's random actions give, so contacts cost the same in both.
     """
-    cfg = get_robot(robot)
+    cfg = get_robot(robot, robot_cfg)
     model = cfg.load_model()
     b = mujoco.batch.Batch(model, num_envs, nthread=0)
     b.reset(keyframe=0)
@@ -153,13 +158,14 @@ def run_bench(
     record: bool = False,
     clients: int = 1,
     terrain: bool = False,
+    robot_cfg: str | None = None,
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
-    cfg = EnvCfg(robot=robot, num_envs=num_envs)
+    cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs)
     cfg.validate()
-    lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound)
-    standing = limit_sps(robot, num_envs, cfg.decimation, seconds)
+    lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
+    standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)
     env = env_sps(cfg, seconds)
     parts: dict = {}
     train = train_sps(cfg, iterations, parts=parts)
@@ -169,6 +175,7 @@ def run_bench(
         "env_sps": env,
         "train_sps": train,
         "num_envs": num_envs,
+        "robot": get_robot(robot, robot_cfg).name,
         "limit_standing_sps": standing,
         "env_ratio": env / lim,
         "train_ratio": train / lim,

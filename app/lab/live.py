@@ -27,6 +27,7 @@ from ...policies.checkpoints import CheckpointError, list_checkpoints
 from ...policies.policy import LatentTap, Policy, load_policy, run_env_cfg
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import IterationStats, Trainer
+from ...robots import get_robot
 from .source import Change, Status, clamped, training_fields, training_progress
 from .tsne import TsneWorker, vx_label
 
@@ -132,7 +133,8 @@ class Lab:
         self._notices: queue.Queue[tuple[str, str]] = queue.Queue()
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
-            self.run_dir = self.runs_root / f"lab_{cfg.robot}_{cfg.gait_label}_{cfg.action.kind}"
+            robot = get_robot(cfg.robot, cfg.robot_cfg).name
+            self.run_dir = self.runs_root / f"lab_{robot}_{cfg.gait_label}_{cfg.action.kind}"
             self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True)
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env

@@ -44,7 +44,7 @@ def serve(
     what = (
         f"playing {run_dir}"
         if run_dir
-        else f"training {cfg.robot} {' '.join(cfg.commands.gaits) or cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
+        else f"training {lab.env.robot.name} {' '.join(cfg.commands.gaits) or cfg.gait} ({cfg.action.kind}) → {lab.run_dir}"
     )
     print(f"leglab lab: {viewer.url}  ({what}; Ctrl-C to stop)", flush=True)
     if access.banner(host):
