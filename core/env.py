@@ -22,7 +22,7 @@ from .ground import Ground
 from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, ObsLayout
 from .randomization import DomainRandomizer
 from .rewards import build_terms
-from .sim import BatchSim, build_model, mujoco_id
+from .sim import BatchSim, LoopCloser, build_model, mujoco_id
 from .state import TaskState
 from .stride import StrideMap
 from .terrain import GRID
@@ -167,6 +167,7 @@ class VelocityEnv(VecEnv):
         self._friction_field = self.sim.batch.expand("geom_friction")
         self._friction_field[:, self._foot_geom_ids, 0] = self.friction[:, None]
         self.qadr, self.vadr = self.robot.joint_addresses(model)
+        self.loops = LoopCloser(model, self.robot.joint_ids(model))
         """qpos and qvel columns of the actuated joints, in action order (a closed chain's passive joints and
         the joints a detected robot holds sit among them)"""
         self.site_xpos = self.sim.batch.bind("site_xpos")
@@ -325,6 +326,7 @@ class VelocityEnv(VecEnv):
         qpos[:, 3], qpos[:, 6] = np.cos(yaw / 2), np.sin(yaw / 2)
         qpos[:, self.qadr] = self.q0 + self.rng.uniform(-0.1, 0.1, (k, self.robot.num_joints))
         qvel = self.rng.uniform(-0.2, 0.2, (k, self.sim.model.nv))
+        self.loops.close(qpos, qvel)
         self.sim.set_state(ids, qpos, qvel)
         self.sim.ctrl[ids] = qpos[:, self.qadr]
         self.foot_pos[ids] = self.site_xpos[ids][:, self.foot_site_ids]
@@ -348,6 +350,7 @@ class VelocityEnv(VecEnv):
         command (after `_compute_phase`)."""
         qpos, qvel = self.sim.qpos[ids].copy(), self.sim.qvel[ids].copy()
         qpos[:, self.qadr] = np.clip(self.q0 + self.a_ff[ids], self.q_low, self.q_high)
+        self.loops.close(qpos)
         c, yaw = self.command.cmd[ids], self.heading_target[ids]
         qvel[:, 0] = c[:, 0] * np.cos(yaw) - c[:, 1] * np.sin(yaw)
         qvel[:, 1] = c[:, 0] * np.sin(yaw) + c[:, 1] * np.cos(yaw)

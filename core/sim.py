@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 
 import mujoco
@@ -104,6 +105,51 @@ class BatchSim:
         self.qpos[ids] = qpos
         self.qvel[ids] = qvel
         self.batch.forward(ids=ids)
+
+
+class LoopCloser:
+    """Closes a model's kinematic loops (equality constraints, a Bennett leg's `connect`) in a written state by
+    moving the joints no actuator drives, so a reset does not start with the loops pulled open: Gauss-Newton on
+    the constraint residual over those joints' dofs."""
+
+    def __init__(self, model: mujoco.MjModel, actuated_joints: np.ndarray):
+        self.model = copy.copy(model)
+        self.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE  # efc_J read as a matrix
+        self.data = mujoco.MjData(self.model)
+        hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        passive = [
+            j for j in range(model.njnt) if int(model.jnt_type[j]) in hinge and j not in set(actuated_joints)
+        ]
+        self.qadr = model.jnt_qposadr[passive]
+        self.dofs = model.jnt_dofadr[passive]
+        self.active = model.neq > 0 and len(passive) > 0
+
+    def close(self, qpos: np.ndarray, qvel: np.ndarray | None = None, iterations: int = 8) -> np.ndarray:
+        """`qpos` (k, nq) with each row's loops closed, and `qvel` (k, nv) moving along them (in place)."""
+        if not self.active:
+            return qpos
+        m, d = self.model, self.data
+        others = np.setdiff1d(np.arange(m.nv), self.dofs)
+        for i, row in enumerate(qpos):
+            d.qpos[:] = row
+            for _ in range(iterations):
+                mujoco.mj_fwdPosition(m, d)
+                eq = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+                if not eq.any():
+                    break
+                res = d.efc_pos[: d.nefc][eq]
+                if np.abs(res).max() < 1e-6:
+                    break
+                jac = d.efc_J.reshape(d.nefc, m.nv)[eq][:, self.dofs]
+                d.qpos[self.qadr] -= np.linalg.lstsq(jac, res, rcond=None)[0]
+            row[:] = d.qpos
+            if qvel is not None and eq.any():  # J_passive v_passive = −J_others v_others
+                full = d.efc_J.reshape(d.nefc, m.nv)[eq]
+                v = qvel[i]
+                v[self.dofs] = np.linalg.lstsq(full[:, self.dofs], -full[:, others] @ v[others], rcond=None)[
+                    0
+                ]
+        return qpos
 
 
 def build_model(

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .bennett import BENNETT
 from .biped import BIPED
 from .config import RobotCfg
 from .quadruped import QUADRUPED
 
-ROBOTS: dict[str, RobotCfg] = {"quadruped": QUADRUPED, "biped": BIPED}
+ROBOTS: dict[str, RobotCfg] = {"quadruped": QUADRUPED, "bennett": BENNETT, "biped": BIPED}
 ROBOT_FILES = (".xml", ".mjcf", ".urdf")
 _DETECTED: dict[tuple, RobotCfg] = {}
 

@@ -44,7 +44,7 @@ class RobotCfg:
     """nominal trunk height when standing [m]"""
     swing_dirs: tuple[float, ...] = (0.0, 1.0, -2.0)
     """feedforward lift per unit amplitude of each joint of a leg, in the leg's joint order (hip, thigh,
-    calf): the first joint with direction 1 is the swing joint the amplitude is measured on"""
+    calf): the first joint with direction ±1 is the swing joint the amplitude is measured on"""
     floor_geom: str = "floor"
     """the ground geom a terrain replaces with its heightfield"""
     xml: str = ""
@@ -71,8 +71,8 @@ class RobotCfg:
                     f"{self.name}: lift_dirs has {len(self.lift_dirs)} values for {self.num_joints} joints"
                 )
             _ = self.swing_joints
-        elif 1.0 not in self.swing_dirs:
-            raise ValueError(f"{self.name}: swing_dirs needs one joint with direction 1 (the swing joint)")
+        elif 1.0 not in np.abs(self.swing_dirs):
+            raise ValueError(f"{self.name}: swing_dirs needs one joint with direction ±1 (the swing joint)")
 
     @property
     def num_joints(self) -> int:

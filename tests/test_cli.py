@@ -57,9 +57,12 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["train", "--robot", "go3"], "valid robots: biped, quadruped"),
+        (["train", "--robot", "go3"], "valid robots: bennett, biped, quadruped"),
         (["train", "--robot", "nowhere/robot.xml"], "no robot file nowhere/robot.xml"),
-        (["train", "--robot", "biped", "--gait", "trot"], "valid gaits: stand, step, walk, level_walk, march"),
+        (
+            ["train", "--robot", "biped", "--gait", "trot"],
+            "valid gaits: stand, step, walk, level_walk, march",
+        ),
         (["train", "--robot", "biped", "--robot-cfg", "x.json"], "applies to a robot file"),
         (["robots", "inspect"], "give the robot file to inspect"),
         (["train", "--gait", "gallop"], "valid gaits: stand, step, trot, pace, bound, pronk"),

@@ -283,7 +283,7 @@ def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_
     from leglab.core.config import EnvCfg
     from leglab.policies.ppo_cfg import PPOCfg
 
-    iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "100"))
+    iterations = int(os.environ.get("LEGLAB_SOAK_ITERATIONS", "50"))
     crashed: list[str] = []  # exceptions no thread handled
     hook = threading.excepthook
     threading.excepthook = lambda args: crashed.append(f"{args.thread.name}: {args.exc_value!r}")

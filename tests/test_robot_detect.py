@@ -141,7 +141,7 @@ def test_what_is_not_a_legged_robot_says_what_is_missing(tmp_path):
         get_robot(str(tmp_path / "missing.xml"))
     with pytest.raises(ValueError, match=r"cannot load .*broken.xml: .*"):
         detect(write(tmp_path, "broken.xml", "<mujoco><worldbody><body></mujoco>"))
-    with pytest.raises(ValueError, match="valid robots: biped, quadruped.* or a path"):
+    with pytest.raises(ValueError, match="valid robots: bennett, biped, quadruped.* or a path"):
         get_robot("go3")
 
 

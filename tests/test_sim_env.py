@@ -35,7 +35,7 @@ def test_malformed_mjcf_gets_a_clear_error(tmp_path):
 
 
 def test_unknown_robot_lists_valid_ones():
-    with pytest.raises(ValueError, match="valid robots: biped, quadruped"):
+    with pytest.raises(ValueError, match="valid robots: bennett, biped, quadruped"):
         get_robot("go3")
 
 

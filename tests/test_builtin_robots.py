@@ -1,0 +1,112 @@
+"""The built-in robots beside the quadruped: seed 003's Bennett quadruped (closed-chain legs) and the small biped;
+the page shows a biped with its own joint groups."""
+
+import time
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from leglab.app.lab.live import Lab
+from leglab.app.lab.viewer import Viewer, free_port
+from leglab.core.config import EnvCfg
+from leglab.core.env import VelocityEnv
+from leglab.policies.ppo_cfg import PPOCfg
+from leglab.robots import get_robot
+
+
+def loop_gaps(env: VelocityEnv) -> np.ndarray:
+    """(N, 4) distance between each leg's two anchors of its loop-closing `connect` constraint [m]."""
+    m = env.sim.model
+    xpos, xmat = env.sim.xpos, env.sim.xmat.reshape(env.num_envs, -1, 3, 3)
+    gaps = []
+    for e in range(m.neq):
+        b1, b2 = m.eq_obj1id[e], m.eq_obj2id[e]
+        p1 = xpos[:, b1] + np.einsum("nij,j->ni", xmat[:, b1], m.eq_data[e, 0:3])
+        p2 = xpos[:, b2] + np.einsum("nij,j->ni", xmat[:, b2], m.eq_data[e, 3:6])
+        gaps.append(np.linalg.norm(p1 - p2, axis=1))
+    return np.stack(gaps, 1)
+
+
+def test_the_bennett_quadruped_is_seed_003s():
+    r = get_robot("bennett")
+    m = r.load_model()
+    assert m.body_subtreemass[1] == pytest.approx(13.8, abs=0.05)
+    assert r.kp == (100.0,) * 12 and r.kd == (10.0,) * 12 and r.torque_limits == (33.5,) * 12
+    assert np.allclose(np.degrees(r.default_pose[:3]), (45, 25, 20)), "the reptile start pose"
+    assert m.neq == 4 and all(m.eq_type == mujoco.mjtEq.mjEQ_CONNECT), "one loop closure per leg"
+    assert m.nq == 7 + 12 + 8, "two passive loop joints per leg between the actuated ones"
+    # the Bennett conditions hold for the loop the model was built from
+    from importlib import util
+    from pathlib import Path
+
+    spec = util.spec_from_file_location("mb", Path(__file__).parents[1] / "scripts" / "make_bennett.py")
+    mb = util.module_from_spec(spec)
+    spec.loader.exec_module(mb)
+    assert np.sin(mb.ALPHA) / mb.A == pytest.approx(np.sin(mb.BETA) / mb.B)
+
+
+def test_the_bennett_loops_stay_closed_under_load():
+    env = VelocityEnv(EnvCfg(robot="bennett", num_envs=8, gait="trot", seed=3))
+    assert loop_gaps(env).max() < 1e-5, "a reset starts with its loops closed"
+    env.command.hold({"vx": 0.5, "vy": 0.0, "yaw": 0.0})
+    gaps, lifted = [], 0.0
+    for _ in range(int(5.0 / env.dt)):  # 5 s of trotting on the feedforward, the whole 13.8 kg on the loops
+        env.step(torch.zeros(8, env.num_actions))
+        gaps.append(loop_gaps(env).max())
+        lifted = max(lifted, float(env.foot_pos[:, :, 2].max()))
+    # the loops are closed by soft constraints (a 10 ms time constant at 5 ms steps): millimetres, not centimetres
+    assert max(gaps) < 0.012 and np.median(gaps) < 0.006, f"loops opened by up to {max(gaps) * 1000:.1f} mm"
+    assert lifted > 0.05, "the swing lifts the feet"
+    assert env.unstable_count == 0
+
+
+def test_the_biped_lifts_a_level_sole_and_has_seed_000s_gaits():
+    r = get_robot("biped")
+    m = r.load_model()
+    assert r.num_joints == 12 and r.legs == ("L", "R") and set(r.kp) == {20.0} and set(r.kd) == {0.5}
+    env = VelocityEnv(EnvCfg(robot="biped", num_envs=2, gait="walk"))
+    assert env.gait_names == ("stand", "step", "walk", "level_walk", "march", "jump", "hop")
+    d = mujoco.MjData(m)
+    qadr, _ = r.joint_addresses(m)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "L_foot")
+    heights = []
+    for lift in (0.0, 0.3):
+        d.qpos[:] = m.key_qpos[0]
+        d.qpos[qadr] = np.array(r.default_pose) + lift * np.array(r.joint_dirs)
+        mujoco.mj_kinematics(m, d)
+        heights.append(d.site_xpos[site].copy())
+        assert d.site_xmat[site].reshape(3, 3)[2, 2] > 0.999, "the sole stays level"
+    assert heights[1][2] - heights[0][2] > 0.04 and abs(heights[1][0] - heights[0][0]) < 0.01
+    # a march lifts higher than a walk, a level walk lower
+    lifts = dict(zip(env.gait_names, env.gait_lift, strict=True))
+    assert lifts["march"] > lifts["walk"] > lifts["level_walk"]
+
+
+@pytest.mark.slow
+def test_the_page_shows_a_biped_and_its_own_joint_groups(browser, tmp_path):
+    cfg = EnvCfg(robot="biped", gait="walk", num_envs=8)
+    lab = Lab(tmp_path, train_cfg=cfg, num_shown=2, ppo=PPOCfg(num_steps_per_env=8))
+    viewer = Viewer(lab, port=free_port())
+    lab.start()
+    viewer.start()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 900})
+    page = ctx.new_page()
+    try:
+        page.goto(viewer.url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.get_by_text("Plots", exact=True).first.click()  # a closed folder
+        deadline = time.time() + 30
+        while "R torques" not in page.inner_text("body"):
+            assert time.time() < deadline, "no torque charts for the biped's legs"
+            time.sleep(0.3)
+        text = page.inner_text("body")
+        assert "biped" in text and "L torques [N·m]" in text and "R torques [N·m]" in text
+        assert "FL torques" not in text, "no quadruped leg groups"
+        assert "L hip_pitch" in text or "L hip_pitch" in page.content(), "series named by the biped's joints"
+    finally:
+        ctx.close()
+        lab.shutdown()
+        viewer.stop()
