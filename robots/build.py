@@ -198,9 +198,10 @@ def lift_dirs(
 ) -> list[float]:
     """Per leg, the joint motion that lifts the foot straight up by a tenth of the leg's length (damped least
     squares on the foot's Jacobian), from a pose nudged toward the middle of each joint's range: a straight
-    leg is singular for a vertical lift."""
+    leg is singular for a vertical lift. A leg of five joints or more also keeps its foot's orientation (a
+    sole stays level), which leaves one lift instead of a redundant leg's arbitrary one."""
     d = mujoco.MjData(model)
-    jacp = np.zeros((3, model.nv))
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     out = []
     for i, leg in enumerate(legs):
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"leglab_foot_{i}")
@@ -210,26 +211,31 @@ def lift_dirs(
         hi = np.where(model.jnt_limited[leg], model.jnt_range[leg, 1], np.inf)
         mid = np.where(np.isfinite(lo + hi), (lo + hi) / 2, home[qa])
 
-        def foot(q: np.ndarray, qa=qa, site=site) -> np.ndarray:
+        def foot(q: np.ndarray, qa=qa, site=site) -> tuple[np.ndarray, np.ndarray]:
             d.qpos[:] = home
             d.qpos[3:7] = (1, 0, 0, 0)
             d.qpos[qa] = q
             mujoco.mj_kinematics(model, d)
-            return d.site_xpos[site].copy()
+            return d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy()
 
         q0 = home[qa].copy()
-        p0 = foot(q0)
+        q = start = np.clip(q0 + 0.1 * np.sign(mid - q0), lo, hi)
+        p0, r0 = foot(start)
         target = p0 + (0.0, 0.0, 0.1 * max(float(home[2] - p0[2]), 0.05))
-        q = np.clip(q0 + 0.1 * np.sign(mid - q0), lo, hi)
+        turn = len(leg) >= 5
         for _ in range(60):
-            e = target - foot(q)
+            p, r = foot(q)
+            e = target - p
+            if turn:  # the rotation from the foot's frame now back to its start, as an axis times angle
+                e = np.concatenate([e, 0.5 * np.cross(r, r0, axisa=0, axisb=0).sum(0)])
             if np.linalg.norm(e) < 1e-5:
                 break
             mujoco.mj_comPos(model, d)
-            mujoco.mj_jacSite(model, d, jacp, None, site)
-            jac = jacp[:, va]
-            q = np.clip(q + jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(3), e), lo, hi)
-        dq = q - q0
+            mujoco.mj_jacSite(model, d, jacp, jacr, site)
+            jac = np.vstack([jacp, jacr])[:, va] if turn else jacp[:, va]
+            step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(len(e)), e)
+            q = np.clip(q + step, lo, hi)
+        dq = q - start
         if np.abs(dq).max() < 1e-6:
             out.extend([1.0] + [0.0] * (len(leg) - 1))
             continue

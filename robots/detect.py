@@ -118,7 +118,6 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
         )
 
     qpos, home_note = _default_qpos(model, o)
-    notes.append(home_note)
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     data.qpos[3:7] = (1, 0, 0, 0)
@@ -151,16 +150,38 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     # the task's model: actuators in leg order, sensors, ground, keyframe
     home = qpos.copy()
     home[[model.jnt_qposadr[j] for j in joints]] = pose
-    spec.add_key(name="home", qpos=home.tolist(), ctrl=pose.tolist())
+    key = spec.add_key(name="home", qpos=home.tolist(), ctrl=pose.tolist())
     task = compile_spec(spec, path)
+    dirs = lift_dirs(task, home, feet, legs, joints)
     height, upright = settle(task, home, pose, settle_s)
+    chosen = home_note
+    if not upright and not o.default_pose and home_note.startswith("default pose: no"):
+        # a description package's reference pose is often straight-legged: crouch each leg along its lift
+        qadr = [model.jnt_qposadr[j] for j in joints]
+        lo = np.where(model.jnt_limited[joints], model.jnt_range[joints, 0], -np.inf)
+        hi = np.where(model.jnt_limited[joints], model.jnt_range[joints, 1], np.inf)
+        for crouch in (0.3, 0.6):
+            trial = np.clip(pose + crouch * np.asarray(dirs), lo, hi)
+            home_t = home.copy()
+            home_t[qadr] = trial
+            h, up = settle(task, home_t, trial, settle_s)
+            if up:
+                pose, home, height, upright = trial, home_t, h, True
+                chosen = (
+                    f"default pose: no home/stand/default keyframe; the reference pose (clipped into the joint "
+                    f"ranges) fell, so each leg crouched by {crouch} rad along its lift, which stood"
+                )
+                key.qpos, key.ctrl = home.tolist(), pose.tolist()
+                task = compile_spec(spec, path)
+                dirs = lift_dirs(task, home, feet, legs, joints)
+                break
+    notes.insert(0, chosen)
     if not upright:
         notes.append(
             "warning: the robot did not stay upright settling in its default pose; give default_pose in the "
             "override file"
         )
     leg_of = tuple(i for i, leg in enumerate(legs) for _ in leg)
-    dirs = lift_dirs(task, home, feet, legs, joints)
     name = o.name or path.stem
     robot = RobotCfg(
         name=name,
