@@ -163,11 +163,16 @@ class Eval:
     switch_survival (and switch_vx_error, switch_contact_match) beside the usual keys"""
     json: bool = False
     """print one JSON object as the last line"""
+    robot: str | None = None
+    """run the policy on this robot instead of the run's own (a built-in or an MJCF/URDF file, same joints)"""
+    robot_cfg: Path | None = None
+    """with --robot FILE: its override file"""
 
     def __call__(self) -> None:
         from ..core.terrain import check_terrain
         from ..policies.evaluate import evaluate
 
+        override_robot(self.robot, self.robot_cfg)
         if self.command.terrain is not None:
             check_terrain(self.command.terrain, self.command.level)
         if self.num_envs <= 0:
@@ -435,8 +440,12 @@ class Play:
     record_max_gb: float = 2.0
     view_only: bool = False
     token: str | None = None
+    robot: str | None = None
+    """play on this robot instead of the run's own (a built-in or an MJCF/URDF file, same joints)"""
+    robot_cfg: Path | None = None
 
     def __call__(self) -> None:
+        override_robot(self.robot, self.robot_cfg)
         Serve(
             run_dir=self.run_dir,
             host=self.host,
@@ -497,10 +506,14 @@ class Render:
     """--vx --vy --yaw --period-scale --amplitude-scale --gait"""
     world: int = 0
     """which shown world of a recording"""
+    robot: str | None = None
+    """with --run-dir: render the policy on this robot instead of the run's own (same joints)"""
+    robot_cfg: Path | None = None
 
     def __call__(self) -> None:
         from .outputs.render import render_policy, render_recording
 
+        override_robot(self.robot, self.robot_cfg)
         if (self.run_dir is None) == (self.rrd is None):
             raise ValueError("give exactly one of --run-dir or --rrd")
         if self.width <= 0 or self.height <= 0:
@@ -609,6 +622,20 @@ Commands = (
     | Annotated[Report, tyro.conf.subcommand("report")]
     | Annotated[Robots, tyro.conf.subcommand("robots")]
 )
+
+
+def override_robot(robot: str | None, robot_cfg: Path | None) -> None:
+    """A run command's --robot: the run's policy plays on that robot (see policies.policy.ROBOT_OVERRIDE)."""
+    from ..policies.policy import ROBOT_OVERRIDE
+
+    if robot is None:
+        if robot_cfg is not None:
+            raise ValueError("--robot-cfg needs --robot FILE")
+        return
+    from ..robots import get_robot
+
+    get_robot(robot, robot_cfg)  # an unknown name or a bad file is an error before anything loads
+    ROBOT_OVERRIDE.update(robot=robot, robot_cfg=str(robot_cfg) if robot_cfg else None)
 
 
 ARGV: list[str] = []

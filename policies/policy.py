@@ -77,8 +77,31 @@ def load_policy(run_dir: Path, obs, num_actions: int, checkpoint: Path | None = 
     return Policy(actor, env_cfg, ppo, ckpt, int(d.get("iter", 0)))
 
 
+ROBOT_OVERRIDE: dict[str, str | None] = {}
+"""set by eval's, play's and render's --robot: every run then plays on this robot (a moved or edited file of the
+run's robot, with the same joints): {"robot": NAME|PATH, "robot_cfg": FILE or None}"""
+
+
 def run_env_cfg(run_dir: Path) -> EnvCfg:
-    return EnvCfg.from_dict(load_run_config(Path(run_dir))["env"])
+    cfg = EnvCfg.from_dict(load_run_config(Path(run_dir))["env"])
+    if ROBOT_OVERRIDE:
+        from ..robots import get_robot
+
+        trained = get_robot(cfg.robot, cfg.robot_cfg) if _robot_exists(cfg) else None
+        cfg.robot, cfg.robot_cfg = ROBOT_OVERRIDE["robot"], ROBOT_OVERRIDE.get("robot_cfg")
+        now = get_robot(cfg.robot, cfg.robot_cfg)
+        if trained is not None and (now.num_joints, now.num_feet) != (trained.num_joints, trained.num_feet):
+            raise ValueError(
+                f"{run_dir} trained {trained.name} ({trained.num_joints} joints, {trained.num_feet} legs); "
+                f"--robot {cfg.robot} has {now.num_joints} joints and {now.num_feet} legs"
+            )
+    return cfg
+
+
+def _robot_exists(cfg: EnvCfg) -> bool:
+    from ..robots import ROBOTS, is_robot_path
+
+    return cfg.robot in ROBOTS if not is_robot_path(cfg.robot) else Path(cfg.robot).is_file()
 
 
 def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None = None) -> Path:

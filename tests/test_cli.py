@@ -45,6 +45,11 @@ def test_eval_without_checkpoint_is_a_clear_error(tmp_path):
     assert r.returncode == 2 and "no checkpoint" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_eval_on_another_robot_needs_the_same_joints(tiny_run):
+    r = run("eval", "--run-dir", str(tiny_run), "--robot", "biped")
+    assert r.returncode == 2 and "12 joints and 2 legs" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
