@@ -544,16 +544,17 @@ class ExportHtml:
 class Report:
     """Write a report: `leglab report gaits` trains and compares INL and two IML baselines (reports/gaits/);
     `leglab report terrain` trains the INL trot on the terrain grid with the level curriculum and DR, and
-    evaluates it on every terrain type (reports/terrain/)."""
+    evaluates it on every terrain type (reports/terrain/); `leglab report bennett` trains seed 003's Bennett
+    quadruped and writes its flat target, its top speed on rough ground and its Fig. 14 (reports/bennett/)."""
 
-    name: tyro.conf.Positional[Literal["gaits", "terrain"]]
+    name: tyro.conf.Positional[Literal["gaits", "terrain", "bennett"]]
     quick: bool = False
     """a smoke-sized budget that finishes within 10 minutes on 2 cores (gaits: 1 seed, 40 iterations × 256
     worlds; terrain: 6 iterations × 128 worlds, levels 0 and 9)"""
     env_steps: int | None = None
-    """terrain: the training budget in env steps (default 20 M, the issue's target)"""
+    """terrain, bennett: the training budget in env steps (default 20 M, the issues' target)"""
     seed: int = 0
-    """terrain: the training seed"""
+    """terrain, bennett: the training seed"""
     seeds: int | None = None
     """seeds per method on trot (default 3; --quick 1)"""
     out: Path | None = None
@@ -585,6 +586,14 @@ class Report:
         runs = self.runs or Path("runs") / (
             f"report_{self.name}_quick" if self.quick else f"report_{self.name}"
         )
+        if self.name == "bennett":
+            from .bench.throughput import limit_sps
+            from .outputs.bennett_report import BennettPlan, run_bennett_report
+
+            plan = BennettPlan.make(self.quick, self.env_steps, self.num_envs, self.seed)
+            lim = limit_sps("bennett", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
+            run_bennett_report(plan, out, runs, command_line(ARGV), lim)
+            return
         if self.name == "terrain":
             from .bench.throughput import limit_sps
             from .outputs.terrain_report import TerrainPlan, run_terrain_report

@@ -110,3 +110,22 @@ def test_the_page_shows_a_biped_and_its_own_joint_groups(browser, tmp_path):
         ctx.close()
         lab.shutdown()
         viewer.stop()
+
+
+def test_the_bennett_report_writes_its_targets_and_fig14(tmp_path):
+    import json
+
+    from leglab.app.outputs.bennett_report import BennettPlan, run_bennett_report
+
+    plan = BennettPlan(
+        env_steps=16 * 24, num_envs=16, seed=0, speeds=(0.5,), eval_s=0.5, eval_envs=2, trace_s=0.5
+    )
+    run_bennett_report(plan, tmp_path / "out", tmp_path / "runs", "leglab report bennett (test)", 1000.0)
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["seed_003_top_speed"] == 1.23 and s["target"] == {"vx": 0.5, "vx_error": 0.15, "survival": 0.95}
+    assert [(r["terrain"], r["level"]) for r in s["rough_sweep"]] == [("rough", None), ("rough", 3)]
+    assert {"vx_error", "survival"} <= set(s["flat"]) and isinstance(s["flat_target_met"], bool)
+    assert (tmp_path / "out" / "fig14.png").stat().st_size > 20_000
+    assert (
+        "seed 003's 1.23 m/s" in (tmp_path / "out" / "README.md").read_text() or s["top_speed_rough"] is None
+    )

@@ -43,7 +43,7 @@ def limit_sps(
     cfg = get_robot(robot, robot_cfg)
     model = cfg.load_model()
     b = mujoco.batch.Batch(model, num_envs, nthread=0)
-    b.reset(keyframe=0)
+    b.reset(keyframe=0 if model.nkey else -1)
     ctrl = b.bind("ctrl")
     q0 = np.array(cfg.default_pose)
     ctrl[:] = q0
