@@ -164,3 +164,17 @@ def test_inspect_writes_an_override_file_that_comes_back(tmp_path, capsys):
         "t.leglab.json: unknown keys wings; valid keys: name, trunk" in err
         and len(err.strip().splitlines()) == 1
     )
+
+
+def test_collision_meshes_are_reported_and_fitted_on_request(tmp_path):
+    cube = " ".join(f"{x} {y} {z}" for x in (-0.02, 0.02) for y in (-0.02, 0.02) for z in (-0.02, 0.02))
+    xml = toy(4).replace("<worldbody>", f'<asset><mesh name="m" vertex="{cube}"/></asset><worldbody>')
+    xml = xml.replace('type="sphere" size="0.02" mass="0.05"', 'type="mesh" mesh="m" mass="0.05"')
+    path = write(tmp_path, "meshy.xml", xml)
+    det = detect(path)
+    assert len(det.slow_meshes) == 4 and any('"collision": "primitive"' in n for n in det.notes)
+    cfg = write(tmp_path, "o.json", json.dumps({"collision": "primitive"}))
+    fitted = get_robot(str(path), cfg)
+    model = fitted.load_model()
+    feet = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in fitted.foot_geoms]
+    assert all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE for g in feet)
