@@ -7,9 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 import torch
+from pages import page_on
 
 from leglab.app.lab.live import Lab
-from leglab.app.lab.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
 from leglab.core.env import VelocityEnv
 from leglab.policies.ppo_cfg import PPOCfg
@@ -88,15 +88,7 @@ def test_the_biped_lifts_a_level_sole_and_has_seed_000s_gaits():
 def test_the_page_shows_a_biped_and_its_own_joint_groups(browser, tmp_path):
     cfg = EnvCfg(robot="biped", gait="walk", num_envs=8)
     lab = Lab(tmp_path, train_cfg=cfg, num_shown=2, ppo=PPOCfg(num_steps_per_env=8))
-    viewer = Viewer(lab, port=free_port())
-    lab.start()
-    viewer.start()
-    ctx = browser.new_context(viewport={"width": 1280, "height": 900})
-    page = ctx.new_page()
-    try:
-        page.goto(viewer.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+    with page_on(browser, lab) as (_, page):
         page.get_by_text("Plots", exact=True).first.click()  # a closed folder
         deadline = time.time() + 30
         while "R torques" not in page.inner_text("body"):
@@ -106,10 +98,6 @@ def test_the_page_shows_a_biped_and_its_own_joint_groups(browser, tmp_path):
         assert "biped" in text and "L torques [N·m]" in text and "R torques [N·m]" in text
         assert "FL torques" not in text, "no quadruped leg groups"
         assert "L hip_pitch" in text or "L hip_pitch" in page.content(), "series named by the biped's joints"
-    finally:
-        ctx.close()
-        lab.shutdown()
-        viewer.stop()
 
 
 def test_the_bennett_report_writes_its_targets_and_fig14(tmp_path):

@@ -2,7 +2,6 @@
 terrain controls move the selected world; a recording keeps the terrain and the levels for replay and
 render; a bounded learning run on the grid logs its levels."""
 
-import contextlib
 import json
 import time
 
@@ -10,11 +9,11 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 import torch
+from pages import page_on
 
 from leglab.app.lab.live import Lab
 from leglab.app.lab.replay import ReplaySource
 from leglab.app.lab.source import Change
-from leglab.app.lab.viewer import Viewer, free_port
 from leglab.core.config import EnvCfg
 from leglab.core.recording import read_recording
 from leglab.core.terrain import GridCfg
@@ -97,24 +96,6 @@ def test_a_few_iterations_on_the_grid_log_levels_and_keep_every_world_finite(tmp
     env = trainer.env
     assert np.isfinite(env.sim.qpos).all() and np.isfinite(env.get_observations()["critic"].numpy()).all()
     assert "mean_level" in trainer.last_stats.as_status()
-
-
-@contextlib.contextmanager
-def page_on(browser, lab):
-    viewer = Viewer(lab, port=free_port())
-    lab.start()
-    viewer.start()
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-    page = ctx.new_page()
-    try:
-        page.goto(viewer.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
-        yield viewer, page
-    finally:
-        ctx.close()
-        lab.shutdown()
-        viewer.stop()
 
 
 @pytest.mark.slow

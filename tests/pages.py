@@ -1,0 +1,23 @@
+"""A lab's page in headless chromium, for the browser tests (imported by name: tests/ is on the path)."""
+
+import contextlib
+
+from leglab.app.lab.viewer import Viewer, free_port
+
+
+@contextlib.contextmanager
+def page_on(browser, lab):
+    viewer = Viewer(lab, port=free_port())
+    lab.start()
+    viewer.start()
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    page = ctx.new_page()
+    try:
+        page.goto(viewer.url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        yield viewer, page
+    finally:
+        ctx.close()
+        lab.shutdown()
+        viewer.stop()
