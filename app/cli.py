@@ -248,18 +248,14 @@ class Sim2sim:
 
         from ..deploy.metadata import read_metadata
         from ..deploy.sim2sim import sim2sim
-        from ..robots import ROBOTS, get_robot, is_robot_path
+        from ..robots import ROBOTS, get_robot
 
         if self.command.terrain not in (None, "flat"):
             raise ValueError("sim2sim runs on the model file's own ground; --terrain is not supported")
         onnx = self.run_dir if self.run_dir.suffix == ".onnx" else self.run_dir / "policy.onnx"
         meta = read_metadata(onnx)
         mjcf = self.robot
-        if (
-            mjcf is not None
-            and is_robot_path(str(mjcf))
-            and not mjcf.read_text().lstrip().startswith("<mujoco")
-        ):
+        if mjcf is not None and mjcf.suffix.lower() == ".urdf":
             mjcf = get_robot(str(mjcf)).xml  # a user's URDF: the model leglab built from it
         if mjcf is None:
             run_cfg = onnx.parent / "config.json"
