@@ -130,7 +130,8 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     leg_names = tuple(o.legs) if o.legs else _SIDE.get(len(feet), tuple(f"leg{i}" for i in range(len(feet))))
     if len(leg_names) != len(feet):
         raise ValueError(f"{path}: the override names {len(leg_names)} legs for {len(feet)} feet")
-    joints = [j for leg in legs for j in leg]
+    controlled, held = _controlled(model, held, o, path)
+    joints = [j for leg in legs for j in leg] + controlled
     jname = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]
     bname = lambda b: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b)  # noqa: E731
 
@@ -152,7 +153,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     home[[model.jnt_qposadr[j] for j in joints]] = pose
     key = spec.add_key(name="home", qpos=home.tolist(), ctrl=pose.tolist())
     task = compile_spec(spec, path)
-    dirs = lift_dirs(task, home, feet, legs, joints)
+    dirs = lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
     height, upright = settle(task, home, pose, settle_s)
     chosen = home_note
     if not upright and not o.default_pose and home_note.startswith("default pose: no"):
@@ -173,7 +174,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
                 )
                 key.qpos, key.ctrl = home.tolist(), pose.tolist()
                 task = compile_spec(spec, path)
-                dirs = lift_dirs(task, home, feet, legs, joints)
+                dirs = lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
                 break
     notes.insert(0, chosen)
     if not upright:
@@ -181,7 +182,9 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
             "warning: the robot did not stay upright settling in its default pose; give default_pose in the "
             "override file"
         )
-    leg_of = tuple(i for i, leg in enumerate(legs) for _ in leg)
+    leg_of = tuple(i for i, leg in enumerate(legs) for _ in leg) + tuple(
+        _nearest_leg(data, model, j, legs) for j in controlled
+    )
     name = o.name or path.stem
     robot = RobotCfg(
         name=name,
@@ -215,6 +218,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
         "torque_limits": dict(zip(jname, tau, strict=True)),
         "lift": dict(zip(jname, robot.lift_dirs, strict=True)),
         "base_height": robot.base_height,
+        "control": list(o.control),
         "collision": o.collision,
     }
     return det
@@ -298,6 +302,27 @@ def _split_legs(model, tree: _Tree, feet: list[int], o: Overrides, notes: list[s
         names = ", ".join(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in shared)
         notes.append(f"joints on several legs' chains (a waist), held: {names}")
     return legs, held
+
+
+def _controlled(model, held: list[int], o: Overrides, path: Path) -> tuple[list[int], list[int]]:
+    """The held joints the override file asks to control (they join the action after the legs' joints)."""
+    name = lambda j: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)  # noqa: E731
+    by_name = {name(j): j for j in held}
+    unknown = [n for n in o.control if n not in by_name]
+    if unknown:
+        raise ValueError(
+            f"{path}: control names {', '.join(unknown)}, which are not held joints; held: "
+            + (", ".join(by_name) or "none")
+        )
+    controlled = [by_name[n] for n in o.control]
+    return controlled, [j for j in held if j not in controlled]
+
+
+def _nearest_leg(data, model, j: int, legs: list[list[int]]) -> int:
+    """The leg a controlled joint is grouped with (its torques are plotted there): the one whose first joint
+    is nearest."""
+    at = data.xanchor[j]
+    return int(np.argmin([np.linalg.norm(data.xanchor[leg[0]] - at) for leg in legs]))
 
 
 def _leg_order(data, trunk: int, feet: list[int]) -> list[int]:

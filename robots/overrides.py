@@ -30,6 +30,8 @@ class Overrides:
     """joint → feedforward lift per unit amplitude (the swing shape)"""
     base_height: float | None = None
     """standing trunk height [m] (default: measured by settling)"""
+    control: list[str] = field(default_factory=list)
+    """held joints (arms, a waist) to put in the action after the legs' joints, instead of holding them"""
     collision: str = "mesh"
     """'mesh' keeps collision meshes; 'primitive' fits capsules to them (faster batches)"""
 

@@ -123,6 +123,23 @@ def test_arms_and_a_keyframe(tmp_path):
     assert abs(float(env.sim.qpos[0, model.jnt_qposadr[arm]])) < 0.2, "the arm stayed near its default"
 
 
+def test_held_joints_join_the_action_when_the_override_asks(tmp_path):
+    path = write(tmp_path, "arms.xml", toy(2, arms=True, keyframe=True, floor=True))
+    cfg = write(tmp_path, "o.json", json.dumps({"control": ["w0", "w1"]}))
+    r = get_robot(str(path), cfg)
+    assert r.num_joints == 8 and r.joint_names[-2:] == ("w0", "w1") and r.joint_dirs[-2:] == (0.0, 0.0)
+    assert r.leg_of_joint[-2:] == (0, 1), "each arm grouped with the leg on its side"
+    model = r.load_model()
+    assert (
+        model.nu == 8 and model.jnt_stiffness[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "w0")] == 0
+    )
+    env = VelocityEnv(EnvCfg(robot=str(path), robot_cfg=str(cfg), num_envs=2, gait="stand"))
+    env.step(torch.zeros(2, 8))
+    bad = write(tmp_path, "bad.json", json.dumps({"control": ["j0b"]}))
+    with pytest.raises(ValueError, match="control names j0b, which are not held joints; held: w0, w1"):
+        get_robot(str(path), bad)
+
+
 def test_a_urdf_gets_a_floating_base_and_its_effort_limits(tmp_path):
     path = write(tmp_path, "bot.urdf", urdf())
     det = detect(path)
