@@ -258,7 +258,10 @@ def _find_feet(model, data, tree: _Tree, o: Overrides, path: Path, notes: list[s
         feet = [_id(model, "body", f, path) for f in o.feet]
         notes.append("feet: from the override file")
     else:
-        low = {b: _lowest_point(model, data, b) for b in tree.leaves if tree.path[b]}
+        # a chain's end is its leaf, or the nearest body above it with collision geometry (a leaf that only
+        # carries a site or a frame)
+        ends = {_with_geoms(model, b, int(model.jnt_bodyid[0])) for b in tree.leaves}
+        low = {b: _lowest_point(model, data, b) for b in ends if b is not None and tree.path[b]}
         low = {b: z for b, z in low.items() if z is not None}
         if not low:
             raise NotLegged(
@@ -282,6 +285,14 @@ def _find_feet(model, data, tree: _Tree, o: Overrides, path: Path, notes: list[s
     if len(feet) < 2:
         raise NotLegged(f"{path}: not a legged robot: {len(feet)} foot found, two or more are needed")
     return feet
+
+
+def _with_geoms(model, body: int, trunk: int) -> int | None:
+    while body != trunk:
+        if _collision_geoms(model, body):
+            return body
+        body = int(model.body_parentid[body])
+    return None
 
 
 def _split_legs(model, tree: _Tree, feet: list[int], o: Overrides, notes: list[str]):

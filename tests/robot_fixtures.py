@@ -1,7 +1,8 @@
 """Inline legged toys for the robot-detection tests. Every name is meaningless (detection must not read them).
 
 `toy(legs, actuators)`: a box trunk with `legs` three-joint legs (abduction about x, hip and knee about y),
-each ending in a sphere (its reference pose clipped into the ranges bends the knee); position, motor or no actuators; no sensors, no keyframe and no floor unless asked.
+each ending in a sphere (its reference pose clipped into the ranges bends the knee) and below it a body with only
+a site (a frame, as converted URDFs leave), which detection must see past; position, motor or no actuators; no sensors, no keyframe and no floor unless asked.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ def toy(
             <geom type="capsule" fromto="0 0 0 0 0 -0.12" size="0.012" mass="0.2"/>
             <body name="s{k}" pos="0 0 -0.12">
               <geom name="g{k}" {foot} mass="0.05"/>
+              <body name="e{k}" pos="0 0 -0.02"><site size="0.005"/></body>
             </body>
           </body>
         </body>
