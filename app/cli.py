@@ -54,11 +54,10 @@ class Task:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
         if self.action not in ACTIONS:
             raise ValueError(f"unknown action {self.action!r}; valid actions: {', '.join(ACTIONS)}")
-        from ..core.gaits import gait_names_for
+        from ..core.gaits import default_gait
         from ..robots import get_robot
 
-        legs = get_robot(self.robot, self.robot_cfg).num_feet
-        gait = self.gait or (EnvCfg.gait if EnvCfg.gait in gait_names_for(legs) else "walk")
+        gait = self.gait or default_gait(get_robot(self.robot, self.robot_cfg).num_feet)
         cfg = EnvCfg(
             robot=self.robot,
             robot_cfg=str(self.robot_cfg) if self.robot_cfg else None,

@@ -73,6 +73,11 @@ def _gaits_for(num_legs: int) -> dict[str, Gait]:
     return _table(Gait("stand", (0.0,) * num_legs, 1.0), Gait("step", alt, 0.5), Gait("walk", alt, 0.6))
 
 
+def default_gait(num_legs: int) -> str:
+    """The gait a robot trains without --gait: trot where its table has one, else walk."""
+    return "trot" if "trot" in _gaits_for(num_legs) else "walk"
+
+
 def get_gait(name: str, num_legs: int = 4) -> Gait:
     table = _gaits_for(num_legs)
     if name not in table:

@@ -13,6 +13,7 @@ import torch
 
 from ...core.config import EnvCfg
 from ...core.env import VelocityEnv
+from ...core.gaits import default_gait
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
 from ...robots import get_robot
@@ -162,7 +163,8 @@ def run_bench(
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
-    cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs)
+    gait = default_gait(get_robot(robot, robot_cfg).num_feet)
+    cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=gait)
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)

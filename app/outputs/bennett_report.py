@@ -44,7 +44,7 @@ class BennettPlan:
         if quick:
             return BennettPlan(env_steps or 2 * 8 * 16 * 24, num_envs or 16, seed, (0.5, 1.0), 2.0, 4, 2.0)
         return BennettPlan(
-            env_steps or 20_000_000, num_envs or 512, seed, (0.5, 0.75, 1.0, 1.25, 1.5), 10.0, 32, 8.0
+            env_steps or 20_000_000, num_envs or 512, seed, (0.25, 0.5, 0.75, 1.0), 10.0, 32, 8.0
         )
 
 
@@ -183,9 +183,9 @@ def _readme(s: dict) -> str:
     )
     return f"""# Bennett quadruped report
 
-Written by `{s["command"]}` ({s["machine"]}; flat physics limit {s["limit_sps"]:,} env steps/s), from
-`{s["checkpoint"]}` after {s["env_steps"]:,} env steps ({s["num_envs"]} worlds, seed {s["seed"]}; training in this
-command took {s["train_wall_s"]:.0f} s).
+Written by `{s["command"]}` ({s["machine"]}; the Bennett model's own physics limit {s["limit_sps"]:,} env
+steps/s), from `{Path(s["checkpoint"]).name}` after {s["env_steps"]:,} env steps ({s["num_envs"]} worlds, seed
+{s["seed"]}; training in this command took {s["train_wall_s"]:.0f} s: a run it finds is reused, see NOTES.md).
 
 ## Flat ground at 0.5 m/s (target: vx error ≤ 0.15, survival ≥ 0.95): {met}
 
@@ -194,9 +194,9 @@ vx error {f["vx_error"]:.3f}, vx {f["vx_mean"]:.3f} m/s, survival {f["survival"]
 
 ## Top speed on rough ground: {top_line}
 
-The policy trained on flat ground with forward commands up to 1.0 m/s (leglab's training range), so commands
-above it are beyond what it saw. Top speed is the highest mean forward speed at a command whose survival stayed
-at 0.9 or above.
+The policy trained on flat ground with forward commands up to 1.0 m/s, the end of leglab's command table
+(`core/commands.py`; a larger command is clamped to it), so the sweep stops there. Top speed is the highest
+mean forward speed at a command whose survival stayed at 0.9 or above.
 
 | ground | vx command | vx mean | vx error | survival |
 |---|---|---|---|---|
