@@ -247,6 +247,7 @@ class Sim2sim:
 
         from ..deploy.metadata import read_metadata
         from ..deploy.sim2sim import sim2sim
+        from ..policies.policy import run_env_cfg
         from ..robots import ROBOTS, get_robot
 
         if self.command.terrain not in (None, "flat"):
@@ -257,10 +258,9 @@ class Sim2sim:
         if mjcf is not None and mjcf.suffix.lower() == ".urdf":
             mjcf = get_robot(str(mjcf)).xml  # a user's URDF: the model leglab built from it
         if mjcf is None:
-            run_cfg = onnx.parent / "config.json"
-            if meta["robot"]["name"] not in ROBOTS and run_cfg.is_file():  # a detected robot: the run's file
-                env = json.loads(run_cfg.read_text())["env"]
-                robot = get_robot(env["robot"], env.get("robot_cfg"))
+            if meta["robot"]["name"] not in ROBOTS and (onnx.parent / "config.json").is_file():
+                cfg = run_env_cfg(onnx.parent)  # a detected robot: the run's own file
+                robot = get_robot(cfg.robot, cfg.robot_cfg)
             else:
                 robot = get_robot(meta["robot"]["name"])
             mjcf = robot.mjcf if robot.mjcf else robot.xml

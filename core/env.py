@@ -69,7 +69,7 @@ class VelocityEnv(VecEnv):
         m = self.sim.model
         self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
         self.min_height = cfg.min_height_for(self.robot.base_height)
-        jids = self.robot.joint_ids(m)
+        jids = self.joint_ids
         limited = m.jnt_limited[jids].astype(bool)  # a joint without a range is not clipped
         self.q_low = np.where(limited, m.jnt_range[jids, 0], -np.inf).astype(np.float32)
         self.q_high = np.where(limited, m.jnt_range[jids, 1], np.inf).astype(np.float32)
@@ -166,10 +166,13 @@ class VelocityEnv(VecEnv):
         self._foot_geom_ids = np.array([mujoco_id(model, "geom", s) for s in self.robot.foot_geoms])
         self._friction_field = self.sim.batch.expand("geom_friction")
         self._friction_field[:, self._foot_geom_ids, 0] = self.friction[:, None]
-        self.qadr, self.vadr = self.robot.joint_addresses(model)
-        self.loops = LoopCloser(model, self.robot.joint_ids(model))
+        self.joint_ids = self.robot.joint_ids(model)
+        """the actuated joints' ids, in action order"""
+        self.qadr = model.jnt_qposadr[self.joint_ids]
+        self.vadr = model.jnt_dofadr[self.joint_ids]
         """qpos and qvel columns of the actuated joints, in action order (a closed chain's passive joints and
         the joints a detected robot holds sit among them)"""
+        self.loops = LoopCloser(model, self.joint_ids)
         self.site_xpos = self.sim.batch.bind("site_xpos")
         self.foot_site_ids = [mujoco_id(model, "site", s) for s in self.robot.foot_sites]
         self.trunk_body = int(model.jnt_bodyid[0])

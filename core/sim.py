@@ -117,9 +117,8 @@ class LoopCloser:
         self.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE  # efc_J read as a matrix
         self.data = mujoco.MjData(self.model)
         hinge = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-        passive = [
-            j for j in range(model.njnt) if int(model.jnt_type[j]) in hinge and j not in set(actuated_joints)
-        ]
+        actuated = set(actuated_joints.tolist())
+        passive = [j for j in range(model.njnt) if int(model.jnt_type[j]) in hinge and j not in actuated]
         self.qadr = model.jnt_qposadr[passive]
         self.dofs = model.jnt_dofadr[passive]
         self.active = model.neq > 0 and len(passive) > 0

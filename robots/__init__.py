@@ -29,7 +29,7 @@ def get_robot(name: str, robot_cfg: str | Path | None = None) -> RobotCfg:
         raise ValueError(
             f"unknown robot {name!r}; valid robots: {', '.join(sorted(ROBOTS))}, or a path to an MJCF/URDF file"
         )
-    return detect_robot(name, robot_cfg).robot if not _cached(name, robot_cfg) else _cached(name, robot_cfg)
+    return _cached(name, robot_cfg) or detect_robot(name, robot_cfg).robot
 
 
 def detect_robot(path: str | Path, robot_cfg: str | Path | None = None):

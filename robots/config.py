@@ -183,15 +183,17 @@ class RobotCfg:
                 model.actuator_forcerange[i] = (-self.torque_limits[i], self.torque_limits[i])
         return model
 
+    def joint_ids(self, model: mujoco.MjModel) -> np.ndarray:
+        """The actuated joints' ids in `model`, in action order; a missing joint is an error."""
+        ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names])
+        if ids.min() < 0:
+            raise ValueError(f"{self.name}: the model lacks joint {self.joint_names[int(ids.argmin())]!r}")
+        return ids
+
     def joint_addresses(self, model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
         """qpos and qvel addresses of the actuated joints, in action order (other joints may sit between)."""
-        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names]
-        if min(ids) < 0:
-            raise ValueError(f"{self.name}: the model lacks joint {self.joint_names[ids.index(min(ids))]!r}")
+        ids = self.joint_ids(model)
         return model.jnt_qposadr[ids].astype(np.int64), model.jnt_dofadr[ids].astype(np.int64)
-
-    def joint_ids(self, model: mujoco.MjModel) -> np.ndarray:
-        return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self.joint_names])
 
     def to_dict(self) -> dict:
         """JSON-ready, with the MJCF text inlined: a recording replays the robot without its file."""

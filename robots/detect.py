@@ -117,7 +117,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
             f"{path}: not a legged robot: no hinge or slide joint below the trunk could move a leg"
         )
 
-    qpos, home_note = _default_qpos(model, o)
+    qpos, home_note, from_key = _default_qpos(model)
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     data.qpos[3:7] = (1, 0, 0, 0)
@@ -149,16 +149,20 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     add_task_parts(spec, model, qpos, trunk, feet, foot_geoms, legs, joints, held, kp, kd, tau, held_kp, o)
     slow = slow_meshes(model, spec, o, notes)
     # the task's model: actuators in leg order, sensors, ground, keyframe
+    qadr = model.jnt_qposadr[joints]
     home = qpos.copy()
-    home[[model.jnt_qposadr[j] for j in joints]] = pose
+    home[qadr] = pose
     key = spec.add_key(name="home", qpos=home.tolist(), ctrl=pose.tolist())
     task = compile_spec(spec, path)
-    dirs = lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
+
+    def lifts() -> list[float]:  # the controlled extra joints do not lift a foot
+        return lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
+
+    dirs = lifts()
     height, upright = settle(task, home, pose, settle_s)
     chosen = home_note
-    if not upright and not o.default_pose and home_note.startswith("default pose: no"):
+    if not upright and not o.default_pose and not from_key:
         # a description package's reference pose is often straight-legged: crouch each leg along its lift
-        qadr = [model.jnt_qposadr[j] for j in joints]
         lo = np.where(model.jnt_limited[joints], model.jnt_range[joints, 0], -np.inf)
         hi = np.where(model.jnt_limited[joints], model.jnt_range[joints, 1], np.inf)
         for crouch in (0.3, 0.6):
@@ -174,7 +178,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
                 )
                 key.qpos, key.ctrl = home.tolist(), pose.tolist()
                 task = compile_spec(spec, path)
-                dirs = lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
+                dirs = lifts()
                 break
     notes.insert(0, chosen)
     if not upright:
@@ -348,11 +352,12 @@ def _leg_order(data, trunk: int, feet: list[int]) -> list[int]:
     return out
 
 
-def _default_qpos(model, o: Overrides) -> tuple[np.ndarray, str]:
+def _default_qpos(model) -> tuple[np.ndarray, str, bool]:
+    """The default qpos, the note saying where it came from, and whether that was a keyframe."""
     for k in range(model.nkey):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k) or ""
         if name.lower().startswith(HOME_NAMES):
-            return model.key_qpos[k].copy(), f"default pose: keyframe {name!r}"
+            return model.key_qpos[k].copy(), f"default pose: keyframe {name!r}", True
     q = model.qpos0.copy()
     for j in range(model.njnt):
         if model.jnt_limited[j] and _movable(model, j):
@@ -361,6 +366,7 @@ def _default_qpos(model, o: Overrides) -> tuple[np.ndarray, str]:
     return (
         q,
         "default pose: no home/stand/default keyframe; the reference pose, clipped into the joint ranges",
+        False,
     )
 
 
@@ -369,7 +375,9 @@ def _gains(model, joints: list[int], static: float, o: Overrides, notes: list[st
     for j in joints:
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
         acts = [
-            a for a in range(model.nu) if model.actuator_trntype[a] == 0 and model.actuator_trnid[a, 0] == j
+            a
+            for a in range(model.nu)
+            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j
         ]
         t, p, d = None, None, None
         if acts:
@@ -377,13 +385,16 @@ def _gains(model, joints: list[int], static: float, o: Overrides, notes: list[st
             gear = abs(float(model.actuator_gear[a, 0]))
             if model.actuator_forcelimited[a]:
                 t = float(np.max(np.abs(model.actuator_forcerange[a])))
-            elif model.actuator_biastype[a] == 0 and model.actuator_ctrllimited[a]:
+            elif model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE and model.actuator_ctrllimited[a]:
                 t = (
                     float(np.max(np.abs(model.actuator_ctrlrange[a])))
                     * gear
                     * float(model.actuator_gainprm[a, 0])
                 )
-            if model.actuator_biastype[a] == 1 and model.actuator_biasprm[a, 1] < 0:
+            if (
+                model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
+                and model.actuator_biasprm[a, 1] < 0
+            ):
                 p, d = float(model.actuator_gainprm[a, 0]) * gear, -float(model.actuator_biasprm[a, 2]) * gear
                 why.add("position actuators: their own gains")
             else:

@@ -163,8 +163,8 @@ def run_bench(
 ) -> dict:
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
-    gait = default_gait(get_robot(robot, robot_cfg).num_feet)
-    cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=gait)
+    desc = get_robot(robot, robot_cfg)
+    cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=default_gait(desc.num_feet))
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)
@@ -177,7 +177,7 @@ def run_bench(
         "env_sps": env,
         "train_sps": train,
         "num_envs": num_envs,
-        "robot": get_robot(robot, robot_cfg).name,
+        "robot": desc.name,
         "limit_standing_sps": standing,
         "env_ratio": env / lim,
         "train_ratio": train / lim,
