@@ -15,6 +15,7 @@ from ..core.config import ACTIONS, ActionCfg, EnvCfg
 from ..core.terrain.levels import LevelCfg
 from ..policies.checkpoints import CheckpointError
 from ..policies.evaluate import EvalCommand
+from ..policies.ppo_cfg import PPOCfg
 from .robots_cmd import Robots
 
 
@@ -48,6 +49,34 @@ class Task:
     num_envs: int = EnvCfg.num_envs
     """parallel worlds"""
     seed: int = EnvCfg.seed
+    policy: str = "mlp"
+    """the policy family: mlp, lstm, window (a BERT-like transformer over the last 8 steps), huwo (seed 002's
+    Transformer-XL actor-critic with a world model) or oracle (an MLP that also sees the privileged state)"""
+    no_estimator: bool = False
+    """huwo without its dynamics model ("w/o estimator" of seed 002 §4.1)"""
+    no_regression: bool = False
+    """huwo without its latent regression ("w/o regression")"""
+    no_wm: bool = False
+    """huwo without either ("w/o wm"): the Transformer-XL actor-critic alone"""
+    height_scan: bool | None = None
+    """give the critic (and an oracle's actor) the ground's heights around the feet; default: on for oracle
+    and huwo"""
+
+    def ppo_cfg(self) -> PPOCfg:
+        ablations = (self.no_estimator, self.no_regression, self.no_wm)
+        if any(ablations) and self.policy != "huwo":
+            raise ValueError("--no-estimator, --no-regression and --no-wm ablate huwo: add --policy huwo")
+        return PPOCfg.for_policy(
+            self.policy,
+            estimator=not (self.no_estimator or self.no_wm),
+            regression=not (self.no_regression or self.no_wm),
+        )
+
+    def run_name(self, name: str) -> str:
+        """A run folder's last part: the action or method, then the policy family unless it is the MLP."""
+        ablation = "_no_wm" if self.no_wm else "_no_estimator" if self.no_estimator else ""
+        ablation += "_no_regression" if self.no_regression and not self.no_wm else ""
+        return name if self.policy == "mlp" else f"{name}_{self.policy}{ablation}"
 
     def env_cfg(self) -> EnvCfg:
         if self.num_envs <= 0:
@@ -72,6 +101,7 @@ class Task:
         if self.curriculum == "fair":
             cfg.curriculum = LevelCfg.fair()
         cfg.commands.gaits = tuple(self.gaits)
+        cfg.height_scan = self.policy in ("oracle", "huwo") if self.height_scan is None else self.height_scan
         cfg.validate()
         return cfg
 
@@ -105,7 +135,6 @@ class Train(Task):
     def __call__(self) -> None:
         from ..core.recording import fresh_session_path
         from ..policies.methods import get_method
-        from ..policies.ppo_cfg import PPOCfg
         from ..policies.train import Trainer, default_run_dir
         from ..robots import get_robot
         from .lab.live import SHOWN_WORLDS, follow_training, record_session
@@ -116,15 +145,15 @@ class Train(Task):
             raise ValueError(f"--env-steps must be positive, got {self.env_steps}")
         if self.minutes is not None and self.minutes <= 0:
             raise ValueError(f"--minutes must be positive, got {self.minutes}")
-        cfg = self.env_cfg()
+        cfg, ppo = self.env_cfg(), self.ppo_cfg()
         get_method(self.method)
-        name = self.action if self.method == "inl" else self.method
+        name = self.run_name(self.action if self.method == "inl" else self.method)
         robot = get_robot(cfg.robot, cfg.robot_cfg).name
         run_dir = self.run_dir or default_run_dir(robot, cfg.gait_label, name)
         minutes = self.minutes
         if self.iterations is None and self.env_steps is None and minutes is None:
             minutes = 3.0
-        trainer = Trainer(cfg, PPOCfg(), run_dir, resume=self.resume, method=self.method)
+        trainer = Trainer(cfg, ppo, run_dir, resume=self.resume, method=self.method)
         rrd = None if self.no_record else fresh_session_path(run_dir)
         stream, recorder = record_session(
             trainer.env,
@@ -138,7 +167,9 @@ class Train(Task):
         if trainer.resumed_from:
             print(f"resuming from {trainer.resumed_from}")
         gait = "+".join(self.gaits) if self.gaits else cfg.gait
-        print(f"training {robot} {gait} ({name}) with {self.num_envs} worlds → {run_dir}")
+        print(
+            f"training {robot} {gait} ({name}, {self.policy} policy) with {self.num_envs} worlds → {run_dir}"
+        )
         try:
             ckpt = trainer.run(minutes=minutes, iterations=self.iterations, env_steps=self.env_steps)
         finally:
@@ -418,6 +449,7 @@ class Serve(Task):
             self.record_hz,
             self.record_max_gb,
             Access.for_host(self.host, self.view_only, self.token),
+            self.ppo_cfg(),
         )
 
 

@@ -163,6 +163,9 @@ class EnvCfg:
     """the level curriculum on the grid (terrain 'grid' only)"""
     dr: DRCfg = field(default_factory=DRCfg)
     """domain randomization (seed 002's Table 3), off unless dr.enabled"""
+    height_scan: bool = False
+    """the privileged observation also holds the ground's height under and around each foot (`--policy oracle`
+    and `huwo` turn it on): what an oracle sees that a blind policy must infer"""
     seed: int = 0
     """random seed for resets and commands"""
     nthread: int = 0

@@ -19,7 +19,7 @@ from . import gaits, imitation
 from .commands import VelocityCommand
 from .config import EnvCfg
 from .ground import Ground
-from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, ObsLayout
+from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, SCAN_TERMS, ObsLayout
 from .randomization import DomainRandomizer
 from .rewards import build_terms
 from .sim import BatchSim, LoopCloser, build_model, mujoco_id
@@ -116,7 +116,10 @@ class VelocityEnv(VecEnv):
         self._read_state()
         self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
         self.privileged_obs = ObsLayout(
-            PRIVILEGED_TERMS + (DR_TERMS if self.dr is not None else ()), self.state
+            PRIVILEGED_TERMS
+            + (DR_TERMS if self.dr is not None else ())
+            + (SCAN_TERMS if cfg.height_scan else ()),
+            self.state,
         )
         """the critic sees the actor's observation, then these"""
         self._obs = self._observations()
@@ -441,10 +444,25 @@ class VelocityEnv(VecEnv):
             heading_target=self.heading_target,
             friction=self.friction,
             dr_params=self.dr.privileged() if self.dr is not None else None,
+            height_scan=self._height_scan() if self.cfg.height_scan else None,
         )
+
+    SCAN_OFFSETS = np.array([[0.0, 0.0], [0.1, 0.0], [-0.1, 0.0], [0.0, 0.1], [0.0, -0.1]])
+    """the height scan's points around each foot, in the trunk's heading frame [m]"""
+
+    def _height_scan(self) -> np.ndarray:
+        feet = self.site_xpos[:, self.foot_site_ids]  # (N, F, 3)
+        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
+        dx, dy = self.SCAN_OFFSETS[:, 0], self.SCAN_OFFSETS[:, 1]
+        offsets = np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, 5, 2)
+        points = feet[:, :, None, :2] + offsets[:, None]  # (N, F, 5, 2)
+        ground = self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
+        return np.clip(feet[:, :, None, 2] - ground, -1.0, 1.0).reshape(len(feet), -1).astype(np.float32)
 
     def _observations(self) -> TensorDict:
         clean = self.actor_obs.compute(self.state)
-        critic = torch.from_numpy(np.concatenate([clean, self.privileged_obs.compute(self.state)], axis=1))
+        privileged = self.privileged_obs.compute(self.state)
+        critic = torch.from_numpy(np.concatenate([clean, privileged], axis=1))
         actor = torch.from_numpy(self.dr.noisy(clean, self.actor_obs) if self.dr is not None else clean)
-        return TensorDict({"actor": actor, "critic": critic}, batch_size=[self.num_envs])
+        groups = {"actor": actor, "critic": critic, "privileged": torch.from_numpy(privileged)}
+        return TensorDict(groups, batch_size=[self.num_envs])

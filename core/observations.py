@@ -61,6 +61,12 @@ DR_TERMS: tuple[ObsTerm, ...] = (
     ),
 )
 """the critic's view of domain randomization, while it is on"""
+SCAN_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm(
+        "height_scan", lambda s: s.height_scan, 5.0, "m", "foot height above the ground at 5 points per foot"
+    ),
+)
+"""the ground around the feet, with `EnvCfg.height_scan`"""
 
 
 class ObsLayout:

@@ -84,6 +84,9 @@ class TaskState:
     """(N,) foot-ground friction μ of each world"""
     dr_params: np.ndarray | None = None
     """(N, k) domain randomization's drawn values (core.randomization), None while it is off"""
+    height_scan: np.ndarray | None = None
+    """(N, F × 5) each foot's height above the ground under it and 0.1 m ahead, behind, left and right of it
+    (trunk-heading frame) [m], None unless `EnvCfg.height_scan`"""
 
     @property
     def num_envs(self) -> int:

@@ -10,8 +10,11 @@ import torch
 from .metadata import deploy_metadata, write_metadata
 
 
-def export_onnx(actor, env, path: Path, method: str, checkpoint: str, iteration: int) -> Path:
-    """Trace rsl_rl's deterministic ONNX form of `actor` (an MLPModel trained in `env`) and add its contract."""
+def export_onnx(
+    actor, env, path: Path, method: str, checkpoint: str, iteration: int, kind: str = "mlp"
+) -> Path:
+    """Trace rsl_rl's deterministic ONNX form of `actor` (any policy family trained in `env`; `kind` names it)
+    and add its contract. A memory policy's state is explicit: inputs after `obs`, outputs after `actions`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     module = actor.as_onnx(verbose=False).to("cpu").eval()
@@ -29,6 +32,14 @@ def export_onnx(actor, env, path: Path, method: str, checkpoint: str, iteration:
             output_names=module.output_names,
             dynamo=False,
         )
-    write_metadata(tmp, deploy_metadata(env, method, checkpoint, iteration))
+    meta = deploy_metadata(env, method, checkpoint, iteration)
+    dummy = module.get_dummy_inputs()
+    meta["policy"]["kind"] = kind
+    meta["policy"]["input"]["shape"] = list(dummy[0].shape)
+    meta["policy"]["state"] = [
+        {"name": name, "shape": list(x.shape), "output": out, "reset": "zeros"}
+        for name, out, x in zip(module.input_names[1:], module.output_names[1:], dummy[1:], strict=True)
+    ]
+    write_metadata(tmp, meta)
     tmp.replace(path)
     return path

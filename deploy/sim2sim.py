@@ -196,10 +196,6 @@ def load_session(onnx_path: Path):
         raise MetadataError(f"{path} is not a readable ONNX file ({type(e).__name__}: {e})") from e
     meta = parse_metadata(sess.get_modelmeta().custom_metadata_map, str(path))
     p = meta["policy"]
-    if p["kind"] != "mlp" or p["state"]:
-        raise MetadataError(
-            f"policy.kind {p['kind']!r} with state {p['state']} is not supported by this loop yet"
-        )
     inp = sess.get_inputs()[0]
     if inp.name != p["input"]["name"] or inp.shape[-1] != meta["observation"]["dim"]:
         raise MetadataError(
@@ -279,8 +275,12 @@ def run_episode(sess, meta, model, ctrl: Controller, seconds: float, warmup_s: f
     inp, dt = meta["policy"]["input"]["name"], c["control_dt"]
     out = Episode([], [], [], [], [])
     obs = ctrl.observe(data)
+    # a memory policy's state starts at zeros and each step's outputs feed the next step's inputs
+    state = {s["name"]: np.zeros(s["shape"], np.float32) for s in meta["policy"]["state"]}
     for t in range(int(round(seconds / dt))):
-        u = sess.run(None, {inp: obs[None]})[0][0]
+        outs = sess.run(None, {inp: obs[None], **state})
+        u = outs[0][0]
+        state = {s["name"]: v for s, v in zip(meta["policy"]["state"], outs[1:], strict=True)}
         data.ctrl[ctrl.act_ids] = ctrl.act(u)
         t0 = data.time
         for _ in range(c["decimation"]):

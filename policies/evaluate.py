@@ -101,6 +101,7 @@ def evaluate(
         if every and t and t % every == 0:
             env.command.apply(np.arange(num_envs), "gait", cycle[(t // every) % len(cycle)])
         obs, rew, done, _ = env.step(policy(obs))
+        policy.reset(done)
         # the env resets a fallen world before returning; its pre-reset state is in terminated
         alive &= ~env.terminated
         if t < warm or not alive.any():

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from rsl_rl.models import MLPModel
+from rsl_rl.utils import resolve_class
 
 from ..core.config import EnvCfg
 from .checkpoints import latest_checkpoint, load_checkpoint, load_run_config
@@ -28,6 +29,11 @@ class Policy:
     def __call__(self, obs) -> torch.Tensor:
         return self.actor(obs)
 
+    @torch.inference_mode()
+    def reset(self, dones: torch.Tensor) -> None:
+        """Blank the memory of worlds whose episode ended (call after each env step; MLPs have none)."""
+        self.actor.reset(dones)
+
 
 class LatentTap:
     """The activations of the actor's last hidden layer from its latest forward over all worlds.
@@ -40,10 +46,25 @@ class LatentTap:
         self.num_envs = num_envs
         self.latest: np.ndarray | None = None
         self._handle = None
+        self.title = "latent neurons (last hidden layer)"
+        """what the latents are, for the plot's title"""
 
     def attach(self, actor: MLPModel) -> None:
+        """Tap a memory policy's memory latent (the LSTM's hidden state, the transformer's z_t), else the MLP's
+        last hidden layer."""
         if self._handle is not None:
             self._handle.remove()
+        self.title = (
+            "latent neurons (LSTM hidden state)"
+            if hasattr(actor, "rnn")
+            else "latent neurons (transformer latent z_t)"
+            if actor.is_recurrent
+            else "latent neurons (last hidden layer)"
+        )
+        if actor.is_recurrent:  # rsl_rl's RNN module, or our memory encoder: (1, worlds, width) in a rollout
+            memory = actor.rnn if hasattr(actor, "rnn") else actor.encoder
+            self._handle = memory.register_forward_hook(self._store_memory)
+            return
         acts = [m for m in actor.mlp if not isinstance(m, torch.nn.Linear)]
         self._handle = acts[-1].register_forward_hook(self._store)
 
@@ -52,11 +73,17 @@ class LatentTap:
         if output.dim() == 2 and output.shape[0] == self.num_envs:
             self.latest = output.detach().numpy()
 
+    def _store_memory(self, module, inputs, output) -> None:
+        latent = output[0] if isinstance(output, tuple) else output
+        if latent.dim() == 3 and latent.shape[:2] == (1, self.num_envs):
+            self.latest = latent[0].detach().numpy()
+
 
 def build_actor(obs, ppo: PPOCfg, num_actions: int) -> MLPModel:
+    """The actor of `ppo.policy`, as rsl_rl builds it for training."""
     cfg = ppo.to_rsl_rl()
-    actor_cfg = {k: v for k, v in cfg["actor"].items() if k != "class_name"}
-    return MLPModel(obs, cfg["obs_groups"], "actor", num_actions, **actor_cfg)
+    actor_class, actor_cfg = resolve_class(cfg["actor"])
+    return actor_class(obs, cfg["obs_groups"], "actor", num_actions, **actor_cfg)
 
 
 def load_policy(run_dir: Path, obs, num_actions: int, checkpoint: Path | None = None) -> Policy:
@@ -116,4 +143,5 @@ def export_run(run_dir: Path, out: Path | None = None, checkpoint: Path | None =
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions, ckpt)
     method = load_run_config(run_dir).get("method", "inl")
-    return export_onnx(policy.actor, env, out or run_dir / "policy.onnx", method, ckpt.name, policy.iteration)
+    path = out or run_dir / "policy.onnx"
+    return export_onnx(policy.actor, env, path, method, ckpt.name, policy.iteration, policy.ppo.policy)

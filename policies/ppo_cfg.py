@@ -4,6 +4,15 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+POLICIES = {
+    "mlp": "an MLP on the proprioceptive observation",
+    "lstm": "rsl_rl's LSTM, then an MLP",
+    "window": "a BERT-like transformer over the last `memory` observations, no memory beyond them",
+    "huwo": "seed 002's Transformer-XL actor and critic with a world model (dynamics head, latent regression)",
+    "oracle": "an MLP that also sees the privileged observation (ground heights, friction, pushes)",
+}
+"""the policy families of `leglab train --policy`"""
+
 
 @dataclass
 class PPOCfg:
@@ -31,6 +40,42 @@ class PPOCfg:
     """action noise std at the end of the budget; a policy trained under less noise acts as it was trained
     when evaluated deterministically (measured: with the noise left at 0.45, the mean action ran 0.3 m/s fast)"""
 
+    policy: str = "mlp"
+    """the policy family: mlp, lstm, window, huwo or oracle (see POLICIES)"""
+    memory_dim: int = 128
+    """width of a memory policy's latent: the LSTM's hidden state, the transformers' embedding"""
+    memory: int = 8
+    """steps a transformer reads back: Transformer-XL's memory, the window's length (Table 1: 8 and 8)"""
+    blocks: int = 4
+    """transformer blocks (Table 1: 4)"""
+    heads: int = 4
+    """attention heads (Table 1: 4)"""
+    estimator: bool = True
+    """huwo: the dynamics model predicting s_{t+1} from the critic's latent (off: "w/o estimator")"""
+    regression: bool = True
+    """huwo: the actor's latent regressed onto the critic's, eq. 4 (off: "w/o regression")"""
+    estimator_lr: float = 1e-6
+    """huwo: the dynamics model's learning rate (Table 1)"""
+    regression_lr: float = 1e-6
+    """huwo: the latent regression's learning rate (Table 1)"""
+    alpha1: float = 5.0
+    """huwo: weight of eq. 3's latent-entropy term"""
+    alpha2: float = 0.01
+    """huwo: weight of eq. 3's cross-entropy term"""
+
+    @staticmethod
+    def for_policy(policy: str, **overrides) -> PPOCfg:
+        """The defaults of a policy family: huwo takes Table 1's PPO rate and entropy coefficient."""
+        if policy not in POLICIES:
+            raise ValueError(f"unknown policy {policy!r}; policies: {', '.join(POLICIES)}")
+        base = {"huwo": {"learning_rate": 1e-4, "entropy_coef": 1e-5}}.get(policy, {})
+        return PPOCfg(policy=policy, **(base | overrides))
+
+    @property
+    def recurrent(self) -> bool:
+        """Whether the actor carries memory between steps (and a deployed controller must feed it back)."""
+        return self.policy in ("lstm", "window", "huwo")
+
     def max_std(self, fraction: float) -> float:
         """Upper bound on the action std at this fraction of the training budget."""
         if fraction <= self.anneal_from:
@@ -38,24 +83,54 @@ class PPOCfg:
         a = min((fraction - self.anneal_from) / max(1.0 - self.anneal_from, 1e-9), 1.0)
         return self.init_std + a * (self.final_std - self.init_std)
 
-    def to_rsl_rl(self) -> dict:
-        model = {
-            "hidden_dims": list(self.hidden_dims),
-            "activation": self.activation,
-            "obs_normalization": True,
+    def models(self) -> tuple[dict, dict]:
+        """rsl_rl's actor and critic configs for this policy family (class_name and arguments)."""
+        if self.policy not in POLICIES:
+            raise ValueError(f"unknown policy {self.policy!r}; policies: {', '.join(POLICIES)}")
+        mlp = {"class_name": "MLPModel", "hidden_dims": list(self.hidden_dims)}
+        if self.policy == "lstm":
+            mlp |= {"class_name": "RNNModel", "rnn_type": "lstm", "rnn_hidden_dim": self.memory_dim}
+        transformer = {
+            "hidden_dims": [self.memory_dim],
+            "dim": self.memory_dim,
+            "blocks": self.blocks,
+            "heads": self.heads,
+            "memory": self.memory,
         }
+        if self.policy == "window":
+            mlp = {"class_name": "leglab.policies.memory:MemoryModel", "encoder": "window", **transformer}
+        actor, critic = dict(mlp), dict(mlp)
+        if self.policy == "huwo":
+            actor = {"class_name": "leglab.policies.memory:MemoryModel", **transformer}
+            critic = {"class_name": "leglab.policies.huwo:HuwoCritic", **transformer}
+        common = {"activation": self.activation, "obs_normalization": True}
+        dist = {"distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_std}}
+        return actor | common | dist, critic | common
+
+    def to_rsl_rl(self) -> dict:
+        actor, critic = self.models()
+        algorithm = {"class_name": "PPO"}
+        if self.policy == "huwo":
+            algorithm = {
+                "class_name": "leglab.policies.huwo:HuwoPPO",
+                "estimator": self.estimator,
+                "regression": self.regression,
+                "estimator_lr": self.estimator_lr,
+                "regression_lr": self.regression_lr,
+                "alpha1": self.alpha1,
+                "alpha2": self.alpha2,
+            }
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
-            "obs_groups": {"actor": ["actor"], "critic": ["critic"]},
-            "actor": {
-                "class_name": "MLPModel",
-                **model,
-                "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_std},
-            },
-            "critic": {"class_name": "MLPModel", **model},
+            "obs_groups": {
+                "actor": ["actor", "privileged"] if self.policy == "oracle" else ["actor"],
+                "critic": ["critic"],
+            },  # fmt: skip
+            "actor": actor,
+            "critic": critic,
             "algorithm": {
-                "class_name": "PPO",
+                **algorithm,
                 "learning_rate": self.learning_rate,
                 "num_learning_epochs": self.num_learning_epochs,
                 "num_mini_batches": self.num_mini_batches,

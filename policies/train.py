@@ -385,7 +385,13 @@ class Trainer:
         name = checkpoint.name if checkpoint else f"model_{self.runner.current_learning_iteration}.pt"
         it = self.runner.current_learning_iteration
         return export_onnx(
-            self.runner.alg.actor, self.env, self.run_dir / "policy.onnx", self.method, name, it
+            self.runner.alg.actor,
+            self.env,
+            self.run_dir / "policy.onnx",
+            self.method,
+            name,
+            it,
+            self.ppo.policy,
         )
 
 

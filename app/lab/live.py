@@ -97,6 +97,26 @@ def follow_training(trainer: Trainer, stream: FrameStream, recorder: Recorder | 
     stream.latent_source = lambda: trainer.latents.latest
 
 
+TSNE_LABELS = ("auto", "gait", "command", "terrain", "level")
+"""what the t-SNE panel's points are labelled by; auto: the gait for a gait-conditioned policy, else vx"""
+
+
+def tsne_labels(env: VelocityEnv, ids: np.ndarray, by: str) -> list[str]:
+    """One label per world of `ids`: its gait, vx command, terrain type or terrain level."""
+    if by == "auto":
+        by = "gait" if env.cfg.commands.gaits else "command"
+    if by == "gait":
+        return [env.gait_names[i] for i in env.command.gait_idx[ids]]
+    if by in ("terrain", "level"):
+        tiles = env.ground.tiles_of(ids)
+        if tiles is None:  # a preset: one ground for every world
+            return [env.cfg.terrain] * len(ids)
+        if by == "level":
+            return [f"level {r}" for r in tiles[:, 0]]
+        return [env.grid.columns[c] for c in tiles[:, 1]]
+    return [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
+
+
 class Lab:
     """Owns the env, the trainer or the policy, the frame stream and the change queue."""
 
@@ -134,8 +154,10 @@ class Lab:
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             robot = get_robot(cfg.robot, cfg.robot_cfg).name
-            self.run_dir = self.runs_root / f"lab_{robot}_{cfg.gait_label}_{cfg.action.kind}"
-            self.trainer = Trainer(cfg, ppo or PPOCfg(), self.run_dir, quiet=True)
+            ppo = ppo or PPOCfg()
+            kind = "" if ppo.policy == "mlp" else f"_{ppo.policy}"
+            self.run_dir = self.runs_root / f"lab_{robot}_{cfg.gait_label}_{cfg.action.kind}{kind}"
+            self.trainer = Trainer(cfg, ppo, self.run_dir, quiet=True)
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
             self.latents = self.trainer.latents
@@ -175,6 +197,7 @@ class Lab:
         self.tsne_every = 0.0
         self._choices_at, self._choices_cache = -1e9, []
         self._last_tsne_sample = self._last_tsne_auto = 0.0
+        self.tsne_label = "auto"
         self.level_history: list[tuple[int, float]] = []
         """(iteration, mean terrain level) of a curriculum run, for its panel"""
         self.thread = threading.Thread(target=self._run, daemon=True, name="leglab-sim")
@@ -232,8 +255,14 @@ class Lab:
         tsne = [
             Control("refresh t-SNE", "button", folder="t-SNE"),
             Control("t-SNE every [s]", "slider", 0, 60, 5, 0, folder="t-SNE"),
+            Control("t-SNE label", "dropdown", default="auto", options=TSNE_LABELS, folder="t-SNE"),
         ]
         return play + self.env.command.controls() + self.env.terrain_controls() + training + tsne
+
+    @property
+    def latent_title(self) -> str:
+        """The latent plot's title: which layer or memory the units are read from."""
+        return self.latents.title
 
     def control_values(self, frame: Frame, k: int) -> dict[str, float | str]:
         out = frame_values(frame, k) | {"commands": self.env.command.describe(int(self.worlds[k]))}
@@ -327,7 +356,9 @@ class Lab:
                     if self.policy is not None
                     else torch.zeros(self.env.num_envs, self.env.num_actions)
                 )
-            obs, _, _, _ = self.env.step(actions)
+            obs, _, done, _ = self.env.step(actions)
+            if self.policy is not None:
+                self.policy.reset(done)
             if self.policy is not None and self.policy.obs_changed:
                 obs, self.policy.obs_changed = self.env.get_observations(), False
             delay = self.env.dt / max(self.speed, 1e-3) - (time.perf_counter() - t0)
@@ -351,11 +382,7 @@ class Lab:
         if latents is not None and now - self._last_tsne_sample > 0.5:
             self._last_tsne_sample = now
             ids = np.random.default_rng().choice(env.num_envs, size=min(32, env.num_envs), replace=False)
-            if env.cfg.commands.gaits:  # a gait-conditioned policy: do its latents separate the gaits?
-                labels = [env.gait_names[i] for i in env.command.gait_idx[ids]]
-            else:
-                labels = [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
-            self.tsne.add(latents[ids], labels)
+            self.tsne.add(latents[ids], tsne_labels(env, ids, self.tsne_label))
 
     def _drain(self) -> None:
         while True:
@@ -389,6 +416,12 @@ class Lab:
             return saved
         if ch.label == "checkpoint":
             return self._load_policy(self.checkpoint_path(str(ch.value)))
+        if ch.label == "t-SNE label":
+            if str(ch.value) not in TSNE_LABELS:
+                raise ValueError(f"unknown t-SNE label {ch.value!r}; labels: {', '.join(TSNE_LABELS)}")
+            self.tsne_label = str(ch.value)
+            self.tsne.samples.clear()  # points labelled the old way would mix two legends
+            return self.tsne_label
         if ch.label in TERRAIN_LABELS:
             kind, level = (str(ch.value), None) if ch.label == TERRAIN_LABELS[0] else (None, float(ch.value))
             moved = env.send_to(worlds, kind, level)

@@ -50,7 +50,13 @@ SECONDS = {"scales": {"x": uplot.Scale(time=False)}, "axes": (uplot.Axis(label="
 class Plots:
     """One page's charts; `update(history, world)` redraws them for that page's selected world."""
 
-    def __init__(self, gui: viser.GuiApi, reward_names: list[str], robot: RobotCfg):
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        reward_names: list[str],
+        robot: RobotCfg,
+        latent_title: str = "latent neurons (last hidden layer)",
+    ):
         self.reward_names = list(reward_names)
         self.legs = robot.legs
         self.leg_joints = [
@@ -87,7 +93,7 @@ class Plots:
             self.charts["latents"] = gui.add_uplot(
                 z * (1 + NUM_LATENT),
                 _series([f"unit {i}" for i in range(NUM_LATENT)]),
-                title="latent neurons (last hidden layer)",
+                title=latent_title,
                 aspect=1.6,
                 **SECONDS,
             )

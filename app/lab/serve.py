@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ...core.config import EnvCfg
+from ...policies.ppo_cfg import PPOCfg
 from .access import Access
 from .live import Lab
 from .viewer import Viewer, check_port
@@ -24,6 +25,7 @@ def serve(
     record_hz: float | None = None,
     record_max_gb: float | None = None,
     access: Access | None = None,
+    ppo: PPOCfg | None = None,
 ) -> None:
     check_port(host, port)  # before minutes of setup, not after
     print("building the simulation…", flush=True)
@@ -36,6 +38,7 @@ def serve(
         record=record,
         record_hz=record_hz,
         record_max_gb=record_max_gb,
+        ppo=ppo,
     )
     access = access or Access()
     viewer = Viewer(lab, host=host, port=port, access=access)

@@ -278,7 +278,10 @@ class Viewer:
                         st.controls.append((ctl, h[ctl.label]))
                 if name == first:
                     self._add_view_controls(st)
-        st.plots = Plots(gui, self.source.reward_names, self.source.robot)
+        latent_title = getattr(self.source, "latent_title", None)  # a recording's source has none
+        st.plots = Plots(
+            gui, self.source.reward_names, self.source.robot, *([latent_title] if latent_title else [])
+        )
         with gui.add_folder("t-SNE"):
             for ctl in controls:
                 if ctl.folder == "t-SNE":

@@ -123,7 +123,8 @@ def _trace(run: Path, vx: float, seconds: float) -> dict:
     env, policy, obs = fixed_command_env(run, EvalCommand(vx=vx, terrain="rough"), 1, seconds)
     t, vel, tau = [], [], []
     for k in range(int(seconds / env.dt)):
-        obs, _, _, _ = env.step(policy(obs))
+        obs, _, done, _ = env.step(policy(obs))
+        policy.reset(done)
         t.append(k * env.dt)
         vel.append(env.base_lin_vel[0].copy())
         tau.append(env.torques[0].copy())

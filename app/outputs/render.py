@@ -66,7 +66,8 @@ def render_policy(
     qpos = []
     still = out.suffix.lower() in (".png", ".jpg", ".jpeg")
     for _ in range(int(round(seconds / env.dt))):
-        obs, _, _, _ = env.step(policy(obs))
+        obs, _, done, _ = env.step(policy(obs))
+        policy.reset(done)
         qpos.append(env.sim.qpos[0].copy())
     if still:
         qpos = qpos[-1:]

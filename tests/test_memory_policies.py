@@ -1,0 +1,156 @@
+"""The policy family (`--policy mlp|lstm|window|huwo|oracle`): memory at resets, rsl_rl's trajectory
+mini-batches, learning on a tiny task, HuWo's world model, and ONNX export with the memory explicit."""
+
+import json
+
+import numpy as np
+import onnxruntime as ort
+import pytest
+import torch
+from rsl_rl.storage import RolloutStorage
+from tensordict import TensorDict
+
+from leglab.core.config import EnvCfg
+from leglab.core.env import VelocityEnv
+from leglab.deploy.export import export_onnx
+from leglab.policies.policy import build_actor
+from leglab.policies.ppo_cfg import POLICIES, PPOCfg
+from leglab.policies.train import Trainer
+
+TINY = dict(memory_dim=32, blocks=1, heads=2, memory=4)
+"""sizes small enough for the suite; the defaults are Table 1's"""
+MEMORY_KINDS = ("lstm", "window", "huwo")
+
+
+def fake_obs(n: int, t: int = 1, seed: int = 0) -> list[TensorDict]:
+    g = torch.Generator().manual_seed(seed)
+    return [
+        TensorDict(
+            {"actor": torch.randn(n, 12, generator=g), "critic": torch.randn(n, 16, generator=g)},
+            batch_size=[n],
+        )
+        for _ in range(t)
+    ]
+
+
+def actor_of(kind: str, obs: TensorDict, num_actions: int = 3):
+    torch.manual_seed(0)
+    return build_actor(obs, PPOCfg.for_policy(kind, **TINY), num_actions).eval()
+
+
+@pytest.mark.parametrize("kind", MEMORY_KINDS)
+def test_a_finished_worlds_memory_is_blank_and_the_others_keep_theirs(kind):
+    steps = fake_obs(2, 6)
+    actor, fresh = actor_of(kind, steps[0]), actor_of(kind, steps[0])
+    with torch.inference_mode():
+        for obs in steps[:5]:
+            actor(obs)
+        actor.reset(torch.tensor([1, 0]))
+        after = actor(steps[5])
+        first = fresh(steps[5])  # a policy that has seen nothing but this step
+    assert torch.allclose(after[0], first[0], atol=1e-6), "world 0's episode ended: it remembers nothing"
+    assert not torch.allclose(after[1], first[1], atol=1e-3), "world 1 goes on remembering its episode"
+
+
+def rollout(actor, steps: list[TensorDict], dones: torch.Tensor, reset: bool = True) -> RolloutStorage:
+    """Store a rollout as rsl_rl's PPO does: the memory before each step, the action, then the resets."""
+    n = steps[0].batch_size[0]
+    storage = RolloutStorage("rl", n, len(steps), steps[0], [3])
+    for t, obs in enumerate(steps):
+        with torch.inference_mode():
+            tr = RolloutStorage.Transition()
+            tr.hidden_states = (actor.get_hidden_state(), None)
+            tr.actions = actor(obs)
+            tr.observations, tr.dones = obs, dones[t]
+            tr.rewards, tr.values = torch.zeros(n), torch.zeros(n, 1)
+            tr.actions_log_prob = torch.zeros(n)
+            tr.distribution_params = (tr.actions, torch.ones_like(tr.actions))
+            storage.add_transition(tr)
+            if reset:
+                actor.reset(dones[t])
+    return storage
+
+
+@pytest.mark.parametrize("kind", MEMORY_KINDS)
+def test_a_trajectory_minibatch_replays_the_rollout_and_never_crosses_a_reset(kind):
+    steps = fake_obs(3, 10, seed=1)
+    dones = torch.zeros(10, 3, dtype=torch.long)
+    dones[3, 0] = dones[6, 1] = dones[7, 1] = 1  # world 2 runs through; world 1 ends twice
+    actor = actor_of(kind, steps[0])
+    storage = rollout(actor, steps, dones)
+    # the mini-batch cuts trajectories at the dones and starts each from its stored memory
+    batch = next(storage.recurrent_mini_batch_generator(1, 1))
+    assert batch.masks.shape[1] == 3 + 3, "one trajectory per world plus one per episode end"
+    with torch.no_grad():
+        replay = actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0])
+    err = (replay - batch.actions).abs().max().item()
+    assert err < 1e-5, f"the update saw other actions than the rollout took ({err:.2g})"
+    # change world 0's first episode: its second episode's replay must not see it
+    storage.observations[:4, 0] = storage.observations[:4, 0] + 1.0
+    batch = next(storage.recurrent_mini_batch_generator(1, 1))
+    with torch.no_grad():
+        changed = actor(batch.observations, masks=batch.masks, hidden_state=batch.hidden_states[0])
+    assert (changed[:4, 0] - replay[:4, 0]).abs().max() > 1e-3, "the changed steps replay differently"
+    assert torch.allclose(changed[4:, 0], replay[4:, 0], atol=1e-6), "memory leaked across the reset"
+    assert torch.allclose(changed[:, 1:], replay[:, 1:], atol=1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", list(POLICIES))
+def test_each_policy_kind_learns_on_a_tiny_task(kind, tmp_path):
+    extra = {"estimator_lr": 1e-3, "regression_lr": 1e-3} if kind == "huwo" else {}
+    ppo = PPOCfg.for_policy(kind, num_steps_per_env=16, **TINY, **extra)
+    cfg = EnvCfg(num_envs=32, height_scan=kind in ("oracle", "huwo"))
+    trainer = Trainer(cfg, ppo, tmp_path / kind, quiet=True)
+    stats = []
+    trainer.listeners.append(stats.append)
+    trainer.run(iterations=18)
+    rewards = np.array([s.mean_reward for s in stats[1:]])
+    assert rewards[-3:].mean() > rewards[:3].mean() + 0.3, f"{kind} did not learn: rewards {rewards.round(2)}"
+    if kind == "huwo":
+        losses = [s.extras["loss_dict"] for s in stats]
+        assert losses[-1]["reconstruction"] < 0.5 * losses[0]["reconstruction"], "z_t moves toward h_t"
+        assert losses[-1]["dynamics_nll"] < losses[0]["dynamics_nll"]
+        # measured on each rollout before the model trains on it: held-out steps
+        assert losses[-1]["dynamics_mse"] < 0.85 * losses[-1]["constant_mse"], (
+            f"the dynamics head predicts s_t+1 no better than a constant ({losses[-1]})"
+        )
+    assert (tmp_path / kind / "policy.onnx").is_file()
+
+
+@pytest.mark.parametrize("kind", ["lstm", "huwo", "window"])
+def test_onnx_carries_the_memory_and_matches_torch(kind, tmp_path):
+    env = VelocityEnv(EnvCfg(num_envs=1, height_scan=kind == "huwo"))
+    actor = actor_of(kind, env.get_observations(), env.num_actions)
+    path = export_onnx(actor, env, tmp_path / "policy.onnx", "inl", "model_0.pt", 0, kind)
+    sess = ort.InferenceSession(str(path))
+    meta = json.loads(sess.get_modelmeta().custom_metadata_map["leglab.deploy"])
+    assert meta["policy"]["kind"] == kind and meta["policy"]["state"], "the contract lists the memory"
+    state = {s["name"]: np.zeros(s["shape"], np.float32) for s in meta["policy"]["state"]}
+    obs, worst = env.get_observations(), 0.0
+    for _ in range(15):
+        with torch.inference_mode():
+            a = actor(obs).numpy()
+        outs = sess.run(None, {"obs": obs["actor"].numpy(), **state})
+        state = {s["name"]: v for s, v in zip(meta["policy"]["state"], outs[1:], strict=True)}
+        worst = max(worst, float(np.abs(outs[0] - a).max()))
+        obs, _, done, _ = env.step(torch.from_numpy(a))
+        with torch.inference_mode():
+            actor.reset(done)
+    assert worst < 1e-4, f"onnxruntime and torch differ by {worst:.2g}"
+
+
+def test_an_oracle_reads_the_ground_around_its_feet_and_blind_policies_do_not():
+    env = VelocityEnv(EnvCfg(num_envs=2, height_scan=True, terrain="stairs_up", terrain_level=6))
+    obs = env.get_observations()
+    scan = obs["privileged"][:, env.privileged_obs.slice("height_scan")]
+    assert scan.shape == (2, 4 * 5) and scan.abs().max() > 0
+    oracle = build_actor(obs, PPOCfg.for_policy("oracle"), env.num_actions)
+    mlp = build_actor(obs, PPOCfg.for_policy("mlp"), env.num_actions)
+    assert oracle.obs_dim == obs["actor"].shape[1] + obs["privileged"].shape[1]
+    assert mlp.obs_dim == obs["actor"].shape[1]
+
+
+def test_an_unknown_policy_lists_the_families():
+    with pytest.raises(ValueError, match="policies: mlp, lstm, window, huwo, oracle"):
+        PPOCfg.for_policy("gru")
