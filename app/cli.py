@@ -61,6 +61,14 @@ class Task:
     height_scan: bool | None = None
     """give the critic (and an oracle's actor) the ground's heights around the feet; default: on for oracle
     and huwo"""
+    memory_dim: int | None = None
+    """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
+    blocks: int | None = None
+    """transformer blocks; default 4 (Table 1)"""
+    heads: int | None = None
+    """attention heads; default 4 (Table 1)"""
+    memory: int | None = None
+    """steps a transformer reads back (Transformer-XL's memory, the window's length); default 8 (Table 1)"""
 
     def ppo_cfg(self) -> PPOCfg:
         ablations = (self.no_estimator, self.no_regression, self.no_wm)
@@ -70,6 +78,7 @@ class Task:
             self.policy,
             estimator=not (self.no_estimator or self.no_wm),
             regression=not (self.no_regression or self.no_wm),
+            **policy_sizes(self),
         )
 
     def run_name(self, name: str) -> str:
@@ -364,9 +373,21 @@ class Bench:
     """with --browser: let chromium multisample the page's WebGL canvas, as the page asks (--no-msaa: without)"""
     webgl: Literal["llvmpipe", "swiftshader"] = "llvmpipe"
     """with --browser: chromium's software WebGL renderer (Mesa's llvmpipe on EGL, or its own SwiftShader)"""
+    policy: str = "mlp"
+    """time this policy family's training (mlp, lstm, window, huwo, oracle); another than mlp is timed beside
+    the MLP in the same run (mlp_train_sps; with --browser the MLP's page figures as mlp_*)"""
+    memory_dim: int | None = None
+    """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
+    blocks: int | None = None
+    """transformer blocks; default 4 (Table 1)"""
+    heads: int | None = None
+    """attention heads; default 4 (Table 1)"""
+    memory: int | None = None
+    """steps a transformer reads back (Transformer-XL's memory, the window's length); default 8 (Table 1)"""
     json: bool = False
 
     def __call__(self) -> None:
+        ppo = PPOCfg.for_policy(self.policy, **policy_sizes(self))
         if self.browser:
             from .bench.browser import browser_bench, print_browser_bench
 
@@ -380,6 +401,7 @@ class Bench:
                 fixed_dpr=self.fixed_dpr,
                 msaa=self.msaa,
                 webgl=self.webgl,
+                ppo=ppo,
             )
             print_browser_bench(res)
         else:
@@ -397,6 +419,7 @@ class Bench:
                 self.clients,
                 self.terrain,
                 self.robot_cfg and str(self.robot_cfg),
+                ppo,
             )
             print_bench(res)
         if self.json:
@@ -658,6 +681,20 @@ Commands = (
     | Annotated[Report, tyro.conf.subcommand("report")]
     | Annotated[Robots, tyro.conf.subcommand("robots")]
 )
+
+
+def policy_sizes(flags) -> dict[str, int]:
+    """The memory policy sizes a command's flags set (the rest keep PPOCfg's defaults); each must be positive."""
+    out = {}
+    for k in ("memory_dim", "blocks", "heads", "memory"):
+        v = getattr(flags, k)
+        if v is not None:
+            if v <= 0:
+                raise ValueError(f"--{k.replace('_', '-')} must be positive, got {v}")
+            out[k] = v
+    if out.get("memory_dim", 128) % out.get("heads", 4):
+        raise ValueError("--memory-dim must be a multiple of --heads (each head takes an equal share)")
+    return out
 
 
 def override_robot(robot: str | None, robot_cfg: Path | None) -> None:

@@ -154,3 +154,40 @@ def test_an_oracle_reads_the_ground_around_its_feet_and_blind_policies_do_not():
 def test_an_unknown_policy_lists_the_families():
     with pytest.raises(ValueError, match="policies: mlp, lstm, window, huwo, oracle"):
         PPOCfg.for_policy("gru")
+
+
+def test_the_cli_names_runs_by_policy_and_refuses_ablations_of_others():
+    from leglab.app.cli import Train
+
+    t = Train(policy="huwo", no_regression=True, memory_dim=32, heads=2)
+    ppo = t.ppo_cfg()
+    assert (ppo.policy, ppo.estimator, ppo.regression, ppo.memory_dim) == ("huwo", True, False, 32)
+    assert ppo.learning_rate == 1e-4 and ppo.entropy_coef == 1e-5, "Table 1's PPO rate and entropy"
+    assert t.env_cfg().height_scan, "huwo's critic reads the ground around the feet"
+    assert t.run_name("instruction") == "instruction_huwo_no_regression"
+    assert Train(policy="huwo", no_wm=True).ppo_cfg().estimator is False
+    with pytest.raises(ValueError, match="ablate huwo"):
+        Train(policy="lstm", no_wm=True).ppo_cfg()
+    with pytest.raises(ValueError, match="multiple of --heads"):
+        Train(policy="huwo", memory_dim=30).ppo_cfg()
+
+
+@pytest.mark.slow
+def test_the_latent_plot_shows_a_huwo_policys_memory_units(browser, tmp_path):
+    import time
+
+    from pages import page_on
+
+    from leglab.app.lab.live import Lab
+
+    ppo = PPOCfg.for_policy("huwo", num_steps_per_env=8, **TINY)
+    lab = Lab(tmp_path, train_cfg=EnvCfg(num_envs=8, height_scan=True), num_shown=2, ppo=ppo)
+    with page_on(browser, lab) as (_, page):
+        page.get_by_text("Plots", exact=True).first.click()
+        page.get_by_text("latent neurons (transformer latent z_t)").wait_for(timeout=30_000)
+        deadline = time.time() + 30
+        while lab.latents.latest is None:
+            assert time.time() < deadline, "no latents sampled from the huwo actor"
+            time.sleep(0.2)
+        assert lab.latents.latest.shape == (8, TINY["memory_dim"]), "the units are the memory latent z_t"
+        assert "unit 0" in page.content()

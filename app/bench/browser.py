@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ...core.config import EnvCfg
+from ...policies.ppo_cfg import PPOCfg
 
 CHROMIUM = "/usr/bin/chromium"
 BASE_FLAGS = [
@@ -207,8 +208,35 @@ def browser_bench(
     fixed_dpr: float | None = None,
     msaa: bool = True,
     webgl: str = "llvmpipe",
+    ppo: PPOCfg | None = None,
 ) -> dict:
-    """Page figures while the lab trains `cfg`, or while it plays `run_dir` (only the shown worlds simulated)."""
+    """Page figures while the lab trains `cfg` (with `ppo`'s policy family), or while it plays `run_dir` (only
+    the shown worlds simulated). A policy family other than the MLP is measured, then the MLP on the same
+    task: `mlp_page_fps`, `mlp_slider_p50_ms`, … and the ratios `page_fps_ratio`, `slider_p50_ratio`."""
+    args = (shown, seconds, changes, run_dir, fixed_dpr, msaa, webgl)
+    res = _page_figures(cfg, ppo, *args)
+    if ppo is None or ppo.policy == "mlp" or run_dir is not None:
+        return res
+    mlp = _page_figures(cfg, PPOCfg(), *args)
+    res["policy"] = ppo.policy
+    res |= {f"mlp_{k}": mlp[k] for k in ("page_fps", "viewer_fps", "slider_p50_ms", "slider_p95_ms")}
+    res["page_fps_ratio"] = res["page_fps"] / mlp["page_fps"]
+    res["slider_p50_ratio"] = res["slider_p50_ms"] / mlp["slider_p50_ms"]
+    res["slider_p95_ratio"] = res["slider_p95_ms"] / mlp["slider_p95_ms"]
+    return res
+
+
+def _page_figures(
+    cfg: EnvCfg,
+    ppo: PPOCfg | None,
+    shown: int,
+    seconds: float,
+    changes: int,
+    run_dir: Path | None,
+    fixed_dpr: float | None,
+    msaa: bool,
+    webgl: str,
+) -> dict:
     if changes < 1:
         raise ValueError(
             f"--changes must be at least 1 (the slider latency needs a change to time), got {changes}"
@@ -227,7 +255,7 @@ def browser_bench(
         if run_dir is not None:
             lab = Lab(Path(run_dir).parent, run_dir=Path(run_dir), num_shown=shown, record=False)
         else:
-            lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
+            lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False, ppo=ppo)
         viewer = Viewer(lab, port=free_port())
         lab.start()
         viewer.start()
@@ -329,6 +357,12 @@ def print_browser_bench(res: dict) -> None:
         f"p95 {res['slider_p95_ms']:.0f} ms (of it in the lab's queue: p50 {res['queue_p50_ms']:.0f} ms, "
         f"p95 {res['queue_p95_ms']:.0f} ms)"
     )
+    if "mlp_page_fps" in res:
+        print(
+            f"beside the MLP: {res['mlp_page_fps']:.1f} fps, slider p50 {res['mlp_slider_p50_ms']:.0f} ms; "
+            f"{res['policy']} keeps {res['page_fps_ratio']:.2f} × its frame rate and "
+            f"{res['slider_p50_ratio']:.2f} × its slider latency (p95 {res['slider_p95_ratio']:.2f} ×)"
+        )
     if "drive_vx_after_hold" in res:
         stop = res["drive_stop_s"]
         print(

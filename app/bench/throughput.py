@@ -119,7 +119,9 @@ def env_sps(cfg: EnvCfg, seconds: float) -> float:
     return n * env.num_envs / dt
 
 
-def train_sps(cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | None = None) -> float:
+def train_sps(
+    cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | None = None, ppo: PPOCfg | None = None
+) -> float:
     """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
@@ -129,7 +131,7 @@ def train_sps(cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | 
     from ..lab.live import SHOWN_WORLDS, follow_training, record_session
 
     with tempfile.TemporaryDirectory() as d:
-        trainer = Trainer(cfg, PPOCfg(), Path(d), quiet=True)
+        trainer = Trainer(cfg, ppo or PPOCfg(), Path(d), quiet=True)
         recorder = None
         if record:
             stream, recorder = record_session(
@@ -150,6 +152,23 @@ def train_sps(cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | 
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
 
 
+def policy_cost(cfg: EnvCfg, iterations: int, ppo: PPOCfg, train: float, parts: dict) -> dict:
+    """The MLP's training timed beside another policy family's, and where each one's time goes."""
+    mlp_parts: dict = {}
+    mlp = train_sps(cfg, iterations, parts=mlp_parts, ppo=PPOCfg())
+    return {
+        "policy": ppo.policy,
+        "policy_sizes": {k: getattr(ppo, k) for k in ("memory_dim", "blocks", "heads", "memory")},
+        "mlp_train_sps": mlp,
+        "policy_train_ratio": train / mlp,
+        "mlp_collect_s_per_it": mlp_parts["collect_s_per_it"],
+        "mlp_update_s_per_it": mlp_parts["update_s_per_it"],
+        # the policy's extra seconds per iteration, split into the rollout's forwards and the update
+        "extra_collect_s_per_it": parts["collect_s_per_it"] - mlp_parts["collect_s_per_it"],
+        "extra_update_s_per_it": parts["update_s_per_it"] - mlp_parts["update_s_per_it"],
+    }
+
+
 def run_bench(
     robot: str = "quadruped",
     num_envs: int = 512,
@@ -160,18 +179,23 @@ def run_bench(
     clients: int = 1,
     terrain: bool = False,
     robot_cfg: str | None = None,
+    ppo: PPOCfg | None = None,
 ) -> dict:
+    """With `ppo` of another policy family, `train_sps` is that policy's and `mlp_train_sps` the MLP's, both
+    timed in this run on the same task (the height scan on for both when that policy reads it)."""
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
+    ppo = ppo or PPOCfg()
     desc = get_robot(robot, robot_cfg)
     cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=default_gait(desc.num_feet))
+    cfg.height_scan = ppo.policy in ("oracle", "huwo")
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)
     env = env_sps(cfg, seconds)
     parts: dict = {}
-    train = train_sps(cfg, iterations, parts=parts)
-    per_it = PPOCfg().num_steps_per_env * num_envs
+    train = train_sps(cfg, iterations, parts=parts, ppo=ppo)
+    per_it = ppo.num_steps_per_env * num_envs
     res = {
         "limit_sps": lim,
         "env_sps": env,
@@ -187,6 +211,8 @@ def run_bench(
         "update_share": parts["update_s_per_it"] / (per_it / train),
         "ratio_ceiling_with_this_update": (per_it / lim) / (per_it / lim + parts["update_s_per_it"]),
     }
+    if ppo.policy != "mlp":
+        res |= policy_cost(cfg, iterations, ppo, train, parts)
     if terrain:
         res |= terrain_bench(robot, num_envs, seconds, iterations)
     if record:
@@ -286,6 +312,16 @@ def print_bench(res: dict) -> None:
         f" ({100 * res['update_share']:.0f} %); with this update the ratio cannot pass"
         f" {res['ratio_ceiling_with_this_update']:.2f}"
     )
+    if "mlp_train_sps" in res:
+        print(
+            f"MLP PPO loop  : {res['mlp_train_sps']:10.0f} env steps/s  ({res['policy']} keeps"
+            f" {res['policy_train_ratio']:.2f} × the MLP's; {res['policy_sizes']})"
+        )
+        print(
+            f"  {res['policy']} costs {res['extra_collect_s_per_it']:+.3f} s per iteration in the rollout and"
+            f" {res['extra_update_s_per_it']:+.3f} s in the update beside the MLP's"
+            f" {res['mlp_collect_s_per_it']:.3f} s and {res['mlp_update_s_per_it']:.3f} s"
+        )
     if "terrain_limit_sps" in res:
         t = res["terrain_limit_sps"]
         print(
