@@ -595,14 +595,17 @@ class Report:
     """Write a report: `leglab report gaits` trains and compares INL and two IML baselines (reports/gaits/);
     `leglab report terrain` trains the INL trot on the terrain grid with the level curriculum and DR, and
     evaluates it on every terrain type (reports/terrain/); `leglab report bennett` trains seed 003's Bennett
-    quadruped and writes its flat target, its top speed on rough ground and its Fig. 14 (reports/bennett/)."""
+    quadruped and writes its flat target, its top speed on rough ground and its Fig. 14 (reports/bennett/);
+    `leglab report huwo` trains seed 002's comparison set (mlp, lstm, window, huwo, oracle and huwo's three
+    ablations) for one budget each on the terrain grid and writes its Fig. 4, 5, 6 and 10 (reports/huwo/)."""
 
-    name: tyro.conf.Positional[Literal["gaits", "terrain", "bennett"]]
+    name: tyro.conf.Positional[Literal["gaits", "terrain", "bennett", "huwo"]]
     quick: bool = False
     """a smoke-sized budget that finishes within 10 minutes on 2 cores (gaits: 1 seed, 40 iterations × 256
     worlds; terrain: 6 iterations × 128 worlds, levels 0 and 9)"""
     env_steps: int | None = None
-    """terrain, bennett: the training budget in env steps (default 20 M, the issues' target)"""
+    """terrain, bennett, huwo: the training budget in env steps (default 20 M, the issues' target; huwo: 1 M per
+    method)"""
     seed: int = 0
     """terrain, bennett: the training seed"""
     seeds: int | None = None
@@ -618,7 +621,10 @@ class Report:
     gaits: tuple[str, ...] | None = None
     """only these gaits (trot is always needed)"""
     methods: tuple[str, ...] | None = None
-    """only these methods: inl, mimic, bc_curriculum, inl_fixed_start"""
+    """only these methods: inl, mimic, bc_curriculum, inl_fixed_start (gaits); mlp, lstm, window, huwo, oracle,
+    huwo_no_estimator, huwo_no_regression, huwo_no_wm (huwo)"""
+    table1: bool = False
+    """huwo: the transformers at Table 1's sizes (128 wide, 4 blocks) instead of the report's 64 × 2"""
     iml_factor: int = 1
     """train the IML baselines this many times INL's iterations (a ratio up to it can then be measured)"""
     iml_seeds: int | None = None
@@ -643,6 +649,16 @@ class Report:
             plan = BennettPlan.make(self.quick, self.env_steps, self.num_envs, self.seed)
             lim = limit_sps("bennett", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
             run_bennett_report(plan, out, runs, command_line(ARGV), lim)
+            return
+        if self.name == "huwo":
+            from .bench.throughput import limit_sps
+            from .outputs.huwo_report import HuwoPlan, run_huwo_report
+
+            plan = HuwoPlan.make(
+                self.quick, self.env_steps, self.num_envs, self.seed, self.methods, self.table1
+            )
+            lim = limit_sps("quadruped", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
+            run_huwo_report(plan, out, runs, command_line(ARGV), lim)
             return
         if self.name == "terrain":
             from .bench.throughput import limit_sps
