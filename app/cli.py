@@ -140,6 +140,10 @@ class Train(Task):
     record_max_gb: float = 2.0
     """cap on the recording [GB]: it is written in 4 parts of a quarter each, the oldest after the first
     removed as new ones start"""
+    teacher: Path | None = None
+    """distil this run's policy (a privileged teacher, e.g. one trained with --policy oracle) into a
+    proprioceptive student of --policy lstm, window or huwo, RMA-style: the student clones the teacher's
+    actions and regresses its latent; both are then evaluated on the same task (teacher_comparison.json)"""
 
     def __call__(self) -> None:
         from ..core.recording import fresh_session_path
@@ -157,12 +161,21 @@ class Train(Task):
         cfg, ppo = self.env_cfg(), self.ppo_cfg()
         get_method(self.method)
         name = self.run_name(self.action if self.method == "inl" else self.method)
+        if self.teacher is not None:
+            from ..policies.distill import teacher_run
+
+            if not ppo.recurrent:
+                raise ValueError("--teacher trains a student with memory: add --policy lstm, window or huwo")
+            teacher_env = EnvCfg.from_dict(teacher_run(self.teacher)[0]["env"])
+            # what the teacher observes decides the observation layout: take it from the teacher's task
+            cfg.height_scan, cfg.dr.enabled = teacher_env.height_scan, teacher_env.dr.enabled
+            name = f"{name}_student"
         robot = get_robot(cfg.robot, cfg.robot_cfg).name
         run_dir = self.run_dir or default_run_dir(robot, cfg.gait_label, name)
         minutes = self.minutes
         if self.iterations is None and self.env_steps is None and minutes is None:
             minutes = 3.0
-        trainer = Trainer(cfg, ppo, run_dir, resume=self.resume, method=self.method)
+        trainer = Trainer(cfg, ppo, run_dir, resume=self.resume, method=self.method, teacher=self.teacher)
         rrd = None if self.no_record else fresh_session_path(run_dir)
         stream, recorder = record_session(
             trainer.env,
@@ -186,6 +199,8 @@ class Train(Task):
                 recorder.close()
         onnx = run_dir / "policy.onnx"
         print(f"saved {ckpt} and {onnx}; unstable worlds reset: {trainer.env.unstable_count}")
+        if self.teacher is not None:
+            compare_with_teacher(run_dir, self.teacher, cfg)
 
 
 @dataclass
@@ -697,6 +712,22 @@ Commands = (
     | Annotated[Report, tyro.conf.subcommand("report")]
     | Annotated[Robots, tyro.conf.subcommand("robots")]
 )
+
+
+def compare_with_teacher(run_dir: Path, teacher: Path, cfg: EnvCfg, seconds: float = 10.0) -> dict:
+    """The student and its teacher on the same evaluation (the student's task at vx 0.5 m/s), written to
+    RUN/teacher_comparison.json."""
+    from ..policies.evaluate import evaluate
+
+    cmd = EvalCommand(vx=0.5, terrain=cfg.terrain, level=cfg.terrain_level, dr=cfg.dr.enabled)
+    keys = ("vx_error", "yaw_error", "survival", "contact_match")
+    res = {"command": {"vx": 0.5, "terrain": cfg.terrain, "level": cfg.terrain_level, "dr": cfg.dr.enabled}}
+    for who, path in (("student", run_dir), ("teacher", Path(teacher))):
+        r = evaluate(path, cmd, seconds, 32)
+        res[who] = {"run": str(path)} | {k: r[k] for k in keys}
+        print(f"{who}: " + ", ".join(f"{k} {r[k]:.3f}" for k in keys))
+    (run_dir / "teacher_comparison.json").write_text(json.dumps(res, indent=2))
+    return res
 
 
 def policy_sizes(flags) -> dict[str, int]:

@@ -40,7 +40,7 @@ def load_checkpoint(path: Path) -> dict:
         raise CheckpointError(
             f"checkpoint {path} is corrupt or not a leglab checkpoint ({type(e).__name__}: {e})"
         ) from e
-    if not isinstance(d, dict) or "actor_state_dict" not in d:
+    if not isinstance(d, dict) or not ({"actor_state_dict", "student_state_dict"} & set(d)):
         raise CheckpointError(f"checkpoint {path} holds no actor weights")
     return d
 

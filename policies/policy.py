@@ -95,7 +95,8 @@ def load_policy(run_dir: Path, obs, num_actions: int, checkpoint: Path | None = 
     d = load_checkpoint(ckpt)
     actor = build_actor(obs, ppo, num_actions)
     try:
-        actor.load_state_dict(d["actor_state_dict"])
+        # a distilled run's policy is its student
+        actor.load_state_dict(d["actor_state_dict"] if "actor_state_dict" in d else d["student_state_dict"])
     except RuntimeError as e:
         from .checkpoints import CheckpointError
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from rsl_rl.utils import logger as rsl_logger
 
 from ..core.config import EnvCfg
@@ -118,6 +118,10 @@ class LeglabRunner(OnPolicyRunner):
         return d.get("infos")
 
 
+class LeglabDistillationRunner(LeglabRunner, DistillationRunner):
+    """rsl_rl's distillation loop (which refuses to start without a teacher) with LeglabRunner's saving."""
+
+
 @dataclass
 class IterationStats:
     iteration: int
@@ -164,14 +168,32 @@ class Trainer:
         quiet: bool = False,
         method: str = "inl",
         curriculum: CurriculumCfg | None = None,
+        teacher: Path | None = None,
     ):
+        """`teacher`: a PPO run whose actor is distilled into a student of `ppo.policy` (policies.distill)."""
         self.env_cfg, self.ppo, self.run_dir = configure(method, env_cfg), ppo, Path(run_dir)
         self.method = method
         self.run_dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(env_cfg.seed)
         self.env = VelocityEnv(env_cfg)
+        runner_cls, train_cfg = LeglabRunner, ppo.to_rsl_rl()
+        if teacher is not None:
+            from .distill import distillation_cfg, teacher_run
+
+            _, teacher_ppo, teacher_ckpt = teacher_run(teacher)
+            runner_cls, train_cfg = LeglabDistillationRunner, distillation_cfg(ppo, teacher_ppo)
         with _quiet():
-            self.runner = LeglabRunner(self.env, ppo.to_rsl_rl(), log_dir=str(self.run_dir), device="cpu")
+            self.runner = runner_cls(self.env, train_cfg, log_dir=str(self.run_dir), device="cpu")
+        if teacher is not None:
+            try:
+                self.runner.alg.load(teacher_ckpt, {"teacher": True}, strict=True)
+            except RuntimeError as e:
+                from .checkpoints import CheckpointError
+
+                raise CheckpointError(
+                    f"the teacher {teacher} does not fit this task's observation (train the student with the "
+                    f"teacher's --terrain, --dr and height scan): {str(e).splitlines()[0]}"
+                ) from e
         self.quiet = quiet
         # rsl_rl stores a git diff of the repository holding rsl_rl itself; for us that is the venv's, noise
         self.runner.logger.git_status_repos = []
@@ -187,6 +209,8 @@ class Trainer:
         if curriculum is not None:
             self.curriculum = Curriculum(curriculum, self.env, self.runner.alg)
         config = {"env": env_cfg.to_dict(), "ppo": ppo.to_dict(), "method": method}
+        if teacher is not None:
+            config["teacher"] = str(teacher)
         if self.curriculum is not None:
             config["curriculum"] = asdict(self.curriculum.cfg)
             config["curriculum"]["boundaries"] = self.curriculum.cfg.boundaries()
