@@ -285,5 +285,9 @@ def format_table(meta: dict) -> str:
         ),
         f"{'policy':<14} {p['kind']} ({p['method']}), {p['input']['name']} {p['input']['shape']} → "
         f"{p['output']['name']} {p['output']['shape']}, from {p['checkpoint']} (iteration {p['iteration']})",
+        *(
+            f"{'memory':<14} {st['name']} {st['shape']} → {st['output']} (zeros at an episode start)"
+            for st in p["state"]
+        ),
     ]
     return "\n".join(rows)
