@@ -77,6 +77,9 @@ def test_a_trajectory_minibatch_replays_the_rollout_and_never_crosses_a_reset(ki
     dones = torch.zeros(10, 3, dtype=torch.long)
     dones[3, 0] = dones[6, 1] = dones[7, 1] = 1  # world 2 runs through; world 1 ends twice
     actor = actor_of(kind, steps[0])
+    with torch.inference_mode():  # the rollout starts mid-episode: its first trajectories start from memory
+        for obs in fake_obs(3, 3, seed=2):
+            actor(obs)
     storage = rollout(actor, steps, dones)
     # the mini-batch cuts trajectories at the dones and starts each from its stored memory
     batch = next(storage.recurrent_mini_batch_generator(1, 1))
