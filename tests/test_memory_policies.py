@@ -200,20 +200,30 @@ def test_the_latent_plot_shows_a_huwo_policys_memory_units(browser, tmp_path):
 def test_the_huwo_report_writes_its_figures_and_the_ranking_keys(tmp_path):
     from leglab.app.outputs.huwo_report import TERRAINS, HuwoPlan, run_huwo_report
 
-    plan = HuwoPlan.make(True, None, 32, 0, ("mlp", "lstm", "huwo", "oracle"), False)
-    plan.env_steps = 2 * 24 * 32
+    plan = HuwoPlan.make(True, 2 * 24 * 32, 32, 0, ("mlp", "huwo"), False)
+    plan.eval_seconds = plan.course_seconds = 1.5
     s = run_huwo_report(plan, tmp_path / "out", tmp_path / "runs", "test", 1.0)
     for name in ("README.md", "summary.json", "fig4.png", "fig5.png", "fig6.png"):
         assert (tmp_path / "out" / name).stat().st_size > 0
     saved = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert set(saved["vx_error_median"]) == set(TERRAINS) == {"plane", "slope", "stairs", "discrete"}
-    assert set(saved["vx_error_median"]["stairs"]) == {"mlp", "lstm", "huwo", "oracle"}
+    assert set(saved["vx_error_median"]["stairs"]) == {"mlp", "huwo"}
     assert all(np.isfinite(v) for t in saved["vx_error_median"].values() for v in t.values())
-    assert set(s["ranking"]) == {"stairs", "discrete"} and "met" in s["ranking"]["stairs"]
     assert s["fig6"]["method"] == "huwo" and len(s["fig6"]["units"]) == 6
     # a second call reuses the runs: nothing retrains
     again = run_huwo_report(plan, tmp_path / "out", tmp_path / "runs", "test", 1.0)
     assert all(m["train_wall_s_this_call"] == 0.0 for m in again["methods"].values())
+
+
+def test_the_ranking_target_compares_huwo_with_mlp_lstm_and_oracle():
+    from leglab.app.outputs.huwo_report import ranking
+
+    vx = {"stairs": {"mlp": 0.3, "lstm": 0.25, "huwo": 0.2, "oracle": 0.18}}
+    vx["discrete"] = {"mlp": 0.3, "lstm": 0.25, "huwo": 0.2, "oracle": 0.15}
+    r = ranking(vx | {"plane": {}, "slope": {}})
+    assert r["stairs"]["met"] is True
+    assert r["discrete"]["huwo_within_20pct_of_oracle"] is False and r["discrete"]["met"] is False
+    assert ranking({"stairs": {"mlp": 0.3}, "discrete": {}}) == {}, "not judged without the four methods"
 
 
 @pytest.mark.slow
@@ -233,7 +243,9 @@ def test_a_student_with_memory_learns_its_privileged_teachers_actions_and_latent
     student.run(iterations=12)
     first, last = losses[0], losses[-1]
     assert last["behavior"] < 0.6 * first["behavior"], f"the student does not clone the teacher: {losses}"
-    assert last["latent"] < 0.75 * first["latent"], "the history encoder does not regress the teacher's latent"
+    assert last["latent"] < 0.75 * first["latent"], (
+        "the history encoder does not regress the teacher's latent"
+    )
     res = compare_with_teacher(tmp_path / "student", tmp_path / "teacher", cfg, seconds=1.0)
     assert set(res) == {"command", "student", "teacher"} and 0 <= res["student"]["survival"] <= 1
     assert (tmp_path / "student" / "teacher_comparison.json").is_file()
