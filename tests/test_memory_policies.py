@@ -99,7 +99,7 @@ def test_a_trajectory_minibatch_replays_the_rollout_and_never_crosses_a_reset(ki
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", list(POLICIES))
+@pytest.mark.parametrize("kind", [k for k in POLICIES if k != "mlp"])  # the MLP: tests/test_learning.py
 def test_each_policy_kind_learns_on_a_tiny_task(kind, tmp_path):
     extra = {"estimator_lr": 1e-3, "regression_lr": 1e-3} if kind == "huwo" else {}
     ppo = PPOCfg.for_policy(kind, num_steps_per_env=16, **TINY, **extra)
