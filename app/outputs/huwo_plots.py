@@ -137,11 +137,14 @@ def readme(s: dict) -> str:
             + (
                 "**met**."
                 if r["met"]
-                else "**not met** (" + ", ".join(k for k, ok in r.items() if not ok) + ")."
+                else "**not met** (fails: "
+                + ", ".join(k for k, ok in r.items() if not ok and k != "met")
+                + ")."
             )
         )
     if not s["ranking"]:
         lines.append("- not evaluated: the run lacked one of huwo, mlp, lstm and oracle.")
+    lines += ["", budget_text(s)] if budget_text(s) else []
     lines += ["", "## Fig. 4: terrain level and reward", "", "![fig4](fig4.png)", "", fig4_text(s), ""]
     lines += ["## Fig. 5: sinusoidal command", "", "![fig5](fig5.png)", "", fig5_text(s), ""]
     lines += [
@@ -161,21 +164,40 @@ def _best(values: dict[str, float | None], lower: bool = True) -> str | None:
     return (min if lower else max)(ok, key=ok.get) if ok else None
 
 
+BLIND = ("mlp", "lstm", "window", "huwo")
+"""the comparison set's policies that do not see the privileged state"""
+
+
 def fig4_text(s: dict) -> str:
     levels = {m: d["final_mean_level"] for m, d in s["methods"].items()}
-    best = _best(levels, lower=False)
-    return (
+    blind = {m: levels[m] for m in BLIND if m in levels}
+    best = _best(blind, lower=False)
+    text = (
         "Seed 002 reports HuWo's terrain level and reward rising fastest of the blind policies and near the "
-        f"oracle's. Here, after {s['plan']['env_steps']:,} env steps, the highest final mean level is "
-        f"{best}'s ({_f(levels.get(best), 2)}); "
+        f"oracle's. Here, after {s['plan']['env_steps']:,} env steps, the final mean levels are "
         + ", ".join(f"{m} {_f(v, 2)}" for m, v in levels.items())
         + ". "
-        + (
-            "This agrees with the paper's ordering for HuWo."
-            if best in ("huwo", "oracle")
-            else "This does not reproduce the paper's ordering at this budget: the paper trains 4096 robots "
-            "for far longer, and the transformers learn more slowly per step early on."
-        )
+    )
+    if best is None or "huwo" not in blind:
+        return text
+    if best == "huwo":
+        return text + "HuWo is the highest of the blind policies, as in the paper."
+    return text + (
+        f"HuWo is not the highest of the blind policies ({best} is): this does not reproduce the paper's "
+        "ordering at this budget (the paper trains 4096 robots far longer)."
+    )
+
+
+def budget_text(s: dict) -> str:
+    """Whether the methods walk at all at this budget: if none follows the command, the ranking says little."""
+    errs = [v for t in s["vx_error_median"].values() for v in t.values() if v is not None and np.isfinite(v)]
+    if not errs or min(errs) < 0.2:
+        return ""
+    return (
+        f"At {s['plan']['env_steps']:,} env steps none of the methods follows the command yet: every median vx "
+        f"error is {min(errs):.2f} m/s or more, against a mean command of 0.5 m/s, and the mean terrain levels "
+        "stay low. The differences between methods below are small beside that, and one seed each cannot say "
+        "which of them are real; the ranking needs a longer budget (`--env-steps`)."
     )
 
 
@@ -231,8 +253,12 @@ def ablation_table(s: dict) -> list[str]:
     best = _best(mean)
     out += [
         "",
-        "Seed 002's Fig. 10 finds the full model best, both components helping each other. Here the lowest "
-        f"mean vx error over the four grounds is {best}'s ({_f(mean[best])}); "
-        + ("that agrees." if best == "huwo" else "that does not agree at this budget."),
+        "Seed 002's Fig. 10 finds the full model best, both components helping each other. Here the mean vx "
+        "errors over the four grounds are "
+        + ", ".join(f"{m} {_f(v)}" for m, v in mean.items())
+        + f": {best}'s "
+        "is the lowest, "
+        + ("as in the paper" if best == "huwo" else "unlike the paper")
+        + f", by {sorted(mean.values())[1] - mean[best]:.3f} m/s over the next.",
     ]
     return out
