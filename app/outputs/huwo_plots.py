@@ -259,6 +259,6 @@ def ablation_table(s: dict) -> list[str]:
         + f": {best}'s "
         "is the lowest, "
         + ("as in the paper" if best == "huwo" else "unlike the paper")
-        + f", by {sorted(mean.values())[1] - mean[best]:.3f} m/s over the next.",
+        + (f", by {sorted(mean.values())[1] - mean[best]:.3f} m/s over the next." if len(mean) > 1 else "."),
     ]
     return out
