@@ -110,7 +110,9 @@ class Task:
         if self.curriculum == "fair":
             cfg.curriculum = LevelCfg.fair()
         cfg.commands.gaits = tuple(self.gaits)
-        cfg.height_scan = self.policy in ("oracle", "huwo") if self.height_scan is None else self.height_scan
+        cfg.height_scan = (
+            PPOCfg(policy=self.policy).height_scan if self.height_scan is None else self.height_scan
+        )
         cfg.validate()
         return cfg
 

@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from rsl_rl.algorithms import Distillation
 
 from .checkpoints import load_checkpoint, load_run_config
+from .policy import latent_layer, latent_output
 from .ppo_cfg import PPOCfg
 
 
@@ -25,12 +26,10 @@ class StudentTeacher(Distillation):
     def __init__(self, student, teacher, storage, latent_coef: float = 1.0, **kwargs):
         super().__init__(student, teacher, storage, **kwargs)
         self.latent_coef = latent_coef
-        memory = student.rnn if hasattr(student, "rnn") else getattr(student, "encoder", None)
-        if memory is None or not student.is_recurrent:
+        if not student.is_recurrent:
             raise ValueError(
                 "a student reads its history: give it a memory policy (--policy lstm, window or huwo)"
             )
-        teacher_acts = [m for m in teacher.mlp if not isinstance(m, nn.Linear)]
         width = teacher.mlp[-1].in_features if isinstance(teacher.mlp[-1], nn.Linear) else None
         if width != student.latent_dim:
             raise ValueError(
@@ -41,16 +40,15 @@ class StudentTeacher(Distillation):
         # over the batch; the hooks keep that forward's input and latent for the latent term
         self._obs = self._z = self._zt = None
         student.register_forward_pre_hook(lambda m, args: setattr(self, "_obs", args[0]))
-        memory.register_forward_hook(lambda m, i, o: setattr(self, "_z", o[0] if isinstance(o, tuple) else o))
-        teacher_acts[-1].register_forward_hook(lambda m, i, o: setattr(self, "_zt", o))
+        latent_layer(student)[0].register_forward_hook(lambda m, i, o: setattr(self, "_z", latent_output(o)))
+        latent_layer(teacher)[0].register_forward_hook(lambda m, i, o: setattr(self, "_zt", o))
         behaviour = self.loss_fn
         self.latent_losses: list[float] = []
 
         def loss(actions: torch.Tensor, teacher_actions: torch.Tensor) -> torch.Tensor:
             with torch.no_grad():
                 self.teacher(self._obs)
-            z = self._z[0] if self._z.dim() == 3 else self._z
-            latent = F.mse_loss(z, self._zt.detach())
+            latent = F.mse_loss(self._z, self._zt.detach())
             self.latent_losses.append(latent.item())
             return behaviour(actions, teacher_actions) + self.latent_coef * latent
 

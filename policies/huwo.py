@@ -23,6 +23,9 @@ from rsl_rl.algorithms import PPO
 
 from .memory import MemoryModel
 
+HELD_OUT = ("dynamics_mse", "constant_mse")
+"""loss-dict entries measured once per rollout, on its held-out first mini-batch (not averaged)"""
+
 
 class HuwoCritic(MemoryModel):
     """The critic's Transformer-XL, its value head, and the dynamics head p_ψ: h_t -> (mean, log std) of
@@ -81,9 +84,8 @@ class HuwoPPO(PPO):
             h = self.critic.sequence_latent(batch.observations, batch.hidden_states[1])
             parts = {}
             if self.estimator:
-                parts |= self.dynamics_losses(h, batch.observations, masks)
-                if n == 1:  # this rollout is new to the model: its first mini-batch is held out so far
-                    parts |= self.held_out_error(h, batch.observations, masks)
+                # this rollout is new to the model: its first mini-batch is held out so far
+                parts |= self.dynamics_losses(h, batch.observations, masks, held_out=n == 1)
                 self.estimator_optimizer.zero_grad()
                 (parts["dynamics_nll"] + parts["latent_entropy"] + parts["state_cross_entropy"]).backward()
                 nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
@@ -96,14 +98,16 @@ class HuwoPPO(PPO):
                 nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
                 self.regression_optimizer.step()
             for k, v in parts.items():
-                if k in ("dynamics_mse", "constant_mse"):
+                if k in HELD_OUT:
                     sums[k] = v.item()
                 else:
                     sums[k] = sums.get(k, 0.0) + (v.item() - sums.get(k, 0.0)) / n
         return sums
 
-    def dynamics_losses(self, h: torch.Tensor, obs, masks: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Eq. 3 over the steps whose next step lies in the same trajectory."""
+    def dynamics_losses(self, h: torch.Tensor, obs, masks: torch.Tensor, held_out: bool = False) -> dict:
+        """Eq. 3 over the steps whose next step lies in the same trajectory. With `held_out` (steps the model
+        has not trained on), also the head's squared error beside the best constant predictor's (the
+        targets' own variance): what "the dynamics head learns" is measured by."""
         target = self.critic.normalised(obs)[1:].detach()
         pairs = masks[:-1] & masks[1:]
         mean, log_std = self.critic.dynamics(h[:-1]).chunk(2, dim=-1)
@@ -113,21 +117,16 @@ class HuwoPPO(PPO):
         p = F.softmax(h, dim=-1)
         entropy = -(p * F.log_softmax(h, dim=-1)).sum(-1)
         cross = -(F.softmax(target, -1) * F.log_softmax(mean, -1)).sum(-1)
-        return {
+        out = {
             "dynamics_nll": nll.mean(-1)[pairs].mean(),
             "latent_entropy": self.alpha1 * ((math.log(k) - entropy) / math.log(k))[masks].mean(),
             "state_cross_entropy": self.alpha2 * cross[pairs].mean(),
         }
-
-    @torch.no_grad()
-    def held_out_error(self, h: torch.Tensor, obs, masks: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The dynamics head's squared error on steps it has not trained on, beside the best constant
-        predictor's (the targets' own variance): what "the dynamics head learns" is measured by."""
-        target = self.critic.normalised(obs)[1:]
-        pairs = masks[:-1] & masks[1:]
-        mean = self.critic.dynamics(h[:-1]).chunk(2, dim=-1)[0]
-        t = target[pairs]
-        return {"dynamics_mse": ((mean[pairs] - t) ** 2).mean(), "constant_mse": t.var(dim=0).mean()}
+        if held_out:
+            t = target[pairs]
+            out["dynamics_mse"] = ((mean.detach()[pairs] - t) ** 2).mean()
+            out["constant_mse"] = t.var(dim=0).mean()
+        return out
 
     def save(self) -> dict:
         d = super().save()

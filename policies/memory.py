@@ -74,7 +74,7 @@ class TransformerXL(nn.Module):
         q = torch.arange(T).reshape(T, 1)
         k = torch.arange(M + T).reshape(1, M + T) - M  # key times: memory at -M..-1, this segment at 0..T-1
         dist = q - k
-        slot_ok = (k >= 0) | (k >= -f)  # a memory slot holds this episode's step
+        slot_ok = k >= -f  # this segment's steps, and the `filled` memory slots that hold this episode's
         allowed = (dist >= 0) & (dist <= M) & slot_ok  # (n, T, M+T)
         h = self.embed(x.transpose(0, 1))
         new = []
@@ -113,7 +113,7 @@ class WindowEncoder(nn.Module):
         windows = windows.permute(1, 0, 3, 2).reshape(n * T, W, self.in_dim)
         # slot j of step t's window is step t + j - (W-1); memory steps count only if filled
         age = torch.arange(T).reshape(1, T, 1) + torch.arange(W).reshape(1, 1, W) - self.memory
-        blank = (age < 0) & (age < -filled.reshape(n, 1, 1))
+        blank = age < -filled.reshape(n, 1, 1)
         z = self.encoder(self.embed(windows) + self.position, src_key_padding_mask=blank.reshape(n * T, W))
         z = self.out_norm(z[:, -1]).reshape(n, T, -1).transpose(0, 1)
         new_filled = (filled + T).clamp(max=self.memory)

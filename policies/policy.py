@@ -54,29 +54,35 @@ class LatentTap:
         last hidden layer."""
         if self._handle is not None:
             self._handle.remove()
-        self.title = (
-            "latent neurons (LSTM hidden state)"
-            if hasattr(actor, "rnn")
-            else "latent neurons (transformer latent z_t)"
-            if actor.is_recurrent
-            else "latent neurons (last hidden layer)"
-        )
-        if actor.is_recurrent:  # rsl_rl's RNN module, or our memory encoder: (1, worlds, width) in a rollout
-            memory = actor.rnn if hasattr(actor, "rnn") else actor.encoder
-            self._handle = memory.register_forward_hook(self._store_memory)
-            return
-        acts = [m for m in actor.mlp if not isinstance(m, torch.nn.Linear)]
-        self._handle = acts[-1].register_forward_hook(self._store)
+        layer, what = latent_layer(actor)
+        self.title = f"latent neurons ({what})"
+        self._handle = layer.register_forward_hook(self._store)
 
     def _store(self, module, inputs, output) -> None:
         # PPO mini-batches also pass through here; only a forward over the worlds is a latent sample
-        if output.dim() == 2 and output.shape[0] == self.num_envs:
-            self.latest = output.detach().numpy()
+        latent = latent_output(output)
+        if latent.dim() == 2 and latent.shape[0] == self.num_envs:
+            self.latest = latent.detach().numpy()
 
-    def _store_memory(self, module, inputs, output) -> None:
-        latent = output[0] if isinstance(output, tuple) else output
-        if latent.dim() == 3 and latent.shape[:2] == (1, self.num_envs):
-            self.latest = latent[0].detach().numpy()
+
+def latent_layer(model: MLPModel) -> tuple[torch.nn.Module, str]:
+    """The module whose output is a model's latent, and what that latent is: a memory policy's memory module
+    (rsl_rl's RNN, or our memory encoder), else the MLP's last hidden activation."""
+    if model.is_recurrent:
+        return (
+            (model.rnn, "LSTM hidden state")
+            if hasattr(model, "rnn")
+            else (model.encoder, "transformer latent z_t")
+        )
+    acts = [m for m in model.mlp if not isinstance(m, torch.nn.Linear)]
+    return acts[-1], "last hidden layer"
+
+
+def latent_output(output) -> torch.Tensor:
+    """A latent layer's output as (rows, width): a memory module gives (1, worlds, width) for one step (our
+    encoder with its memory beside it), (steps, trajectories, width) over a mini-batch, which stays 3-d."""
+    latent = output[0] if isinstance(output, tuple) else output
+    return latent[0] if latent.dim() == 3 and latent.shape[0] == 1 else latent
 
 
 def build_actor(obs, ppo: PPOCfg, num_actions: int) -> MLPModel:

@@ -72,6 +72,12 @@ class PPOCfg:
         return PPOCfg(policy=policy, **(base | overrides))
 
     @property
+    def height_scan(self) -> bool:
+        """Whether this family's training turns the height scan on by default (the oracle's actor reads it,
+        huwo's critic predicts it)."""
+        return self.policy in ("oracle", "huwo")
+
+    @property
     def recurrent(self) -> bool:
         """Whether the actor carries memory between steps (and a deployed controller must feed it back)."""
         return self.policy in ("lstm", "window", "huwo")

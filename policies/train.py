@@ -236,6 +236,11 @@ class Trainer:
         cmd.within_episodes = on
         return started
 
+    def holds(self, env_steps: int) -> bool:
+        """Whether the resumed run already holds `env_steps` env steps (a report then reuses it as it is)."""
+        done = self.steps_done(self.runner.current_learning_iteration)
+        return self.resumed_from is not None and done >= env_steps
+
     def steps_done(self, iterations: int) -> int:
         """Env steps after `iterations` completed iterations (resume-safe: counted from iteration numbers)."""
         return iterations * self.ppo.num_steps_per_env * self.env.num_envs
@@ -354,10 +359,10 @@ class Trainer:
         if env_steps is not None:
             if env_steps <= 0:
                 raise ValueError(f"the training budget in env steps must be positive, got {env_steps}")
+            if self.holds(env_steps):  # nothing to train, nothing to save
+                return self.resumed_from
             per_it = self.ppo.num_steps_per_env * self.env.num_envs
             left = -(-(env_steps - self.steps_done(self.runner.current_learning_iteration)) // per_it)
-            if left <= 0 and self.resumed_from is not None:  # the run already holds them: nothing to save
-                return self.resumed_from
             iterations = left
         if minutes is not None and minutes <= 0:
             raise ValueError(f"the training budget in minutes must be positive, got {minutes}")

@@ -188,7 +188,7 @@ def run_bench(
     ppo = ppo or PPOCfg()
     desc = get_robot(robot, robot_cfg)
     cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=default_gait(desc.num_feet))
-    cfg.height_scan = ppo.policy in ("oracle", "huwo")
+    cfg.height_scan = ppo.height_scan
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)

@@ -57,8 +57,8 @@ def run_bennett_report(plan: BennettPlan, out: Path, runs: Path, command: str, l
     cfg = EnvCfg(robot="bennett", gait="trot", num_envs=plan.num_envs, seed=plan.seed)
     t0 = time.time()
     trainer = Trainer(cfg, PPOCfg(), run, resume=True)
-    done = trainer.steps_done(trainer.runner.current_learning_iteration)
-    if trainer.resumed_from is not None and done >= plan.env_steps:
+    if trainer.holds(plan.env_steps):
+        done = trainer.steps_done(trainer.runner.current_learning_iteration)
         print(f"reusing {run} ({done:,} env steps)", flush=True)
     else:
         print(f"training bennett trot to {plan.env_steps:,} env steps → {run}", flush=True)

@@ -23,13 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from ...core.config import EnvCfg
-from ...core.terrain.levels import LevelCfg
 from ...policies.checkpoints import list_checkpoints
 from ...policies.evaluate import EvalCommand, fixed_command_env
 from ...policies.policy import LatentTap
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
-from .terrain_report import level_curve, processor
+from .terrain_report import check_budget, grid_dr_cfg, level_curve, processor
 
 METHODS: dict[str, dict] = {
     "mlp": {"policy": "mlp"},
@@ -77,14 +76,8 @@ class HuwoPlan:
             p.course_seconds = 2.0
         if table1:
             p.sizes = {"memory_dim": 128, "blocks": 4, "heads": 4, "memory": 8}
-        if env_steps is not None:
-            if env_steps <= 0:
-                raise ValueError(f"--env-steps must be positive, got {env_steps}")
-            p.env_steps = env_steps
-        if num_envs is not None:
-            if num_envs <= 0:
-                raise ValueError(f"--num-envs must be positive, got {num_envs}")
-            p.num_envs = num_envs
+        check_budget(env_steps, num_envs)
+        p.env_steps, p.num_envs = env_steps or p.env_steps, num_envs or p.num_envs
         if methods:
             unknown = [m for m in methods if m not in METHODS]
             if unknown:
@@ -97,8 +90,7 @@ class HuwoPlan:
 
 
 def train_cfg(plan: HuwoPlan) -> EnvCfg:
-    cfg = EnvCfg(num_envs=plan.num_envs, seed=plan.seed, terrain="grid", curriculum=LevelCfg.fair())
-    cfg.dr.enabled = True
+    cfg = grid_dr_cfg(plan.num_envs, plan.seed)
     cfg.height_scan = True  # every critic sees the ground; only the oracle's actor does
     return cfg
 
@@ -107,8 +99,8 @@ def train(plan: HuwoPlan, method: str, run_dir: Path) -> dict:
     """Train (or resume) one method up to the budget; its wall time now and training speed."""
     t0 = time.perf_counter()
     trainer = Trainer(train_cfg(plan), plan.ppo(method), run_dir, resume=True, quiet=True)
-    done = trainer.steps_done(trainer.runner.current_learning_iteration)
-    if trainer.resumed_from is not None and done >= plan.env_steps:
+    if trainer.holds(plan.env_steps):
+        done = trainer.steps_done(trainer.runner.current_learning_iteration)
         print(f"reusing {run_dir} ({done} env steps)", flush=True)
         return {"train_wall_s_this_call": 0.0}
     print(f"training {method} for {plan.env_steps} env steps → {run_dir}", flush=True)

@@ -58,31 +58,39 @@ class TerrainPlan:
             p.eval_seconds = 3.0
         else:
             p = TerrainPlan(seed=seed)
-        if env_steps is not None:
-            if env_steps <= 0:
-                raise ValueError(f"--env-steps must be positive, got {env_steps}")
-            p.env_steps = env_steps
+        check_budget(env_steps, num_envs)
+        p.env_steps = env_steps or p.env_steps
         if num_envs is not None:
-            if num_envs <= 0:
-                raise ValueError(f"--num-envs must be positive, got {num_envs}")
             p.num_envs = num_envs
             if quick and env_steps is None:  # still six iterations
                 p.env_steps = 6 * PPOCfg().num_steps_per_env * num_envs
         return p
 
 
-def train_cfg(plan: TerrainPlan) -> EnvCfg:
-    cfg = EnvCfg(num_envs=plan.num_envs, seed=plan.seed, terrain="grid", curriculum=LevelCfg.fair())
+def check_budget(env_steps: int | None, num_envs: int | None) -> None:
+    """A report's --env-steps and --num-envs, when given, must be positive."""
+    for flag, v in (("--env-steps", env_steps), ("--num-envs", num_envs)):
+        if v is not None and v <= 0:
+            raise ValueError(f"{flag} must be positive, got {v}")
+
+
+def grid_dr_cfg(num_envs: int, seed: int) -> EnvCfg:
+    """The rough-ground task the reports train on: the mixed grid, the fair level curriculum, DR."""
+    cfg = EnvCfg(num_envs=num_envs, seed=seed, terrain="grid", curriculum=LevelCfg.fair())
     cfg.dr.enabled = True
     return cfg
+
+
+def train_cfg(plan: TerrainPlan) -> EnvCfg:
+    return grid_dr_cfg(plan.num_envs, plan.seed)
 
 
 def train(plan: TerrainPlan, run_dir: Path) -> float:
     """Train (or resume) the curriculum run up to the plan's env steps; the wall time it took now [s]."""
     t0 = time.perf_counter()
     trainer = Trainer(train_cfg(plan), PPOCfg(), run_dir, resume=True)
-    done = trainer.steps_done(trainer.runner.current_learning_iteration)
-    if trainer.resumed_from is not None and done >= plan.env_steps:
+    if trainer.holds(plan.env_steps):
+        done = trainer.steps_done(trainer.runner.current_learning_iteration)
         print(f"reusing {run_dir} ({done} env steps)", flush=True)
         return 0.0
     print(f"training the INL trot on the terrain grid with DR → {run_dir}", flush=True)
