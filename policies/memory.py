@@ -6,7 +6,8 @@ ends and start each from the memory stored at its first step, and `reset(dones)`
 memory. A trajectory never crosses an episode end, so a mini-batch never mixes two episodes' memory.
 
 The memory is two tensors shaped as rsl_rl stores hidden states, (slots, worlds, width):
-- `memory`: the window's last observations (window) or every block's last inputs (Transformer-XL);
+- `memory`: the window's last observations (window), or every block's last inputs side by side in one slot
+  (Transformer-XL: (1, worlds, blocks × memory × width), so a step reads it without a transpose);
 - `filled`: how many of those slots hold this episode's steps (0 right after a reset), so blank slots are
   masked out of attention rather than read as zeros.
 """
@@ -17,6 +18,7 @@ import copy
 
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
 from rsl_rl.models import MLPModel
 from rsl_rl.utils import unpad_trajectories
 
@@ -26,7 +28,9 @@ Memory = tuple[torch.Tensor, torch.Tensor]
 class XLBlock(nn.Module):
     """A pre-norm Transformer block whose queries (this segment) attend to its memory and itself (Dai 2019).
     Positions enter as a learned bias per head and distance, so a step reads the same in a rollout (one
-    query) as inside a trajectory (many)."""
+    query) as inside a trajectory (many). `attn` holds torch's projections; the attention itself is torch's
+    `scaled_dot_product_attention`, called here so that a rollout can pass the memory's keys and values
+    from its cache instead of projecting them again at every step."""
 
     def __init__(self, dim: int, heads: int, memory: int):
         super().__init__()
@@ -36,15 +40,22 @@ class XLBlock(nn.Module):
         self.ff = nn.Sequential(nn.Linear(dim, 2 * dim), nn.GELU(), nn.Linear(2 * dim, dim))
         self.distance_bias = nn.Parameter(torch.zeros(heads, memory + 1))
 
-    def forward(self, x: torch.Tensor, mem: torch.Tensor, allowed: torch.Tensor, dist: torch.Tensor):
-        """x (n, T, d) this block's inputs; mem (n, M, d) its inputs at the M steps before; allowed (n, T, M+T)
-        which keys each query may read; dist (T, M+T) query-key distances [steps]."""
-        keys = self.norm1(torch.cat([mem, x], dim=1))
+    def keys_values(self, tokens: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The keys and values (n, S, d) of this block's inputs `tokens` (n, S, d)."""
+        d = tokens.shape[-1]
+        kv = F.linear(self.norm1(tokens), self.attn.in_proj_weight[d:], self.attn.in_proj_bias[d:])
+        return kv[..., :d], kv[..., d:]
+
+    def forward(self, x, k, v, allowed, dist) -> torch.Tensor:
+        """x (n, T, d) this block's inputs; k, v (n, M+T, d) the keys and values of its M memory slots, then
+        of x; allowed (n, T, M+T) which keys each query may read; dist (T, M+T) query-key distances [steps]."""
+        d, h = x.shape[-1], self.heads
+        q = F.linear(self.norm1(x), self.attn.in_proj_weight[:d], self.attn.in_proj_bias[:d])
         bias = self.distance_bias[:, dist.clamp(0, self.distance_bias.shape[1] - 1)]  # (h, T, M+T)
-        mask = torch.where(allowed[:, None], bias[None], torch.tensor(float("-inf")))
-        mask = mask.flatten(0, 1)  # (n*h, T, M+T), as MultiheadAttention takes a per-head mask
-        a, _ = self.attn(self.norm1(x), keys, keys, attn_mask=mask, need_weights=False)
-        x = x + a
+        mask = torch.where(allowed[:, None], bias[None], torch.tensor(float("-inf")))  # (n, h, T, M+T)
+        heads = [t.unflatten(-1, (h, d // h)).transpose(1, 2) for t in (q, k, v)]  # (n, h, ·, d/h)
+        a = F.scaled_dot_product_attention(*heads, attn_mask=mask)
+        x = x + self.attn.out_proj(a.transpose(1, 2).flatten(2))
         return x + self.ff(self.norm2(x))
 
 
@@ -62,14 +73,19 @@ class TransformerXL(nn.Module):
         self.out_norm = nn.LayerNorm(dim)
 
     def blank(self, n: int) -> Memory:
-        return torch.zeros(self.num_blocks * self.memory, n, self.dim), torch.zeros(1, n, 1)
+        # one slot of every world's memory, all blocks side by side: a free view as (n, blocks, M, d)
+        return torch.zeros(1, n, self.num_blocks * self.memory * self.dim), torch.zeros(1, n, 1)
 
-    def forward(self, x: torch.Tensor, state: Memory) -> tuple[torch.Tensor, Memory]:
+    def forward(self, x: torch.Tensor, state: Memory, cache: list | None = None):
         """x (T, n, in_dim) one trajectory per column, starting right after `state`; returns the latents
-        (T, n, dim) and the memory after the last step."""
+        (T, n, dim) and the memory after the last step.
+
+        `cache`, a list, carries each block's keys and values of the memory slots between calls, so a rollout
+        projects only its new step's: [] computes them from `state`; the list is updated in place. Its keys
+        are exact while the parameters stay as they were when the cache was filled (see MemoryModel)."""
         mem, filled = state
         T, n, M = x.shape[0], x.shape[1], self.memory
-        mem = mem.reshape(self.num_blocks, M, n, self.dim).permute(0, 2, 1, 3)  # (blocks, n, M, d)
+        mem = mem.reshape(n, self.num_blocks, M, self.dim)
         f = filled.reshape(n, 1, 1)
         q = torch.arange(T).reshape(T, 1)
         k = torch.arange(M + T).reshape(1, M + T) - M  # key times: memory at -M..-1, this segment at 0..T-1
@@ -77,11 +93,22 @@ class TransformerXL(nn.Module):
         slot_ok = k >= -f  # this segment's steps, and the `filled` memory slots that hold this episode's
         allowed = (dist >= 0) & (dist <= M) & slot_ok  # (n, T, M+T)
         h = self.embed(x.transpose(0, 1))
-        new = []
+        cached = cache is not None and len(cache) == self.num_blocks
+        new, kvs = [], []
         for i, block in enumerate(self.blocks):
-            new.append(torch.cat([mem[i], h], dim=1)[:, -M:])
-            h = block(h, mem[i], allowed, dist)
-        new_mem = torch.stack(new).permute(0, 2, 1, 3).reshape(self.num_blocks * M, n, self.dim)
+            if cached:
+                ks, vs = block.keys_values(h)
+                ks, vs = torch.cat([cache[i][0], ks], 1), torch.cat([cache[i][1], vs], 1)
+                new.append(torch.cat([mem[:, i, T:], h[:, -M:]], 1) if T < M else h[:, -M:])
+            else:
+                tokens = torch.cat([mem[:, i], h], dim=1)
+                ks, vs = block.keys_values(tokens)
+                new.append(tokens[:, -M:])
+            kvs.append((ks[:, -M:], vs[:, -M:]))
+            h = block(h, ks, vs, allowed, dist)
+        if cache is not None:
+            cache[:] = kvs
+        new_mem = torch.stack(new, 1).reshape(1, n, self.num_blocks * M * self.dim)
         new_filled = (filled + T).clamp(max=M)
         return self.out_norm(h).transpose(0, 1), (new_mem, new_filled)
 
@@ -152,6 +179,11 @@ class MemoryModel(MLPModel):
         else:
             raise ValueError(f"unknown memory encoder {encoder!r}; encoders: xl, window")
         self.state: Memory | None = None
+        self._kv: list = []
+        """the Transformer-XL's keys and values of the carried memory (a rollout's cache, see forward)"""
+        self._kv_params: tuple[int, ...] = ()
+        """the encoder parameters' versions when the cache was filled: an optimizer step or a load changes
+        them, and the cache is filled again from the carried memory"""
 
     def _get_latent_dim(self) -> int:
         return self.latent_dim
@@ -161,7 +193,14 @@ class MemoryModel(MLPModel):
         if masks is None:  # one step of every world: read and advance the carried memory
             if self.state is None or self.state[0].shape[1] != x.shape[0]:
                 self.state = self.encoder.blank(x.shape[0])
-            z, self.state = self.encoder(x[None], self.state)
+                self._kv = []
+            if not isinstance(self.encoder, TransformerXL):
+                z, self.state = self.encoder(x[None], self.state)
+                return z[0]
+            versions = tuple(p._version for p in self.encoder.parameters())
+            if versions != self._kv_params:
+                self._kv, self._kv_params = [], versions
+            z, self.state = self.encoder(x[None], self.state, cache=self._kv)
             return z[0]
         z, _ = self.encoder(x, hidden_state)
         return unpad_trajectories(z, masks)
@@ -172,7 +211,7 @@ class MemoryModel(MLPModel):
 
     def reset(self, dones=None, hidden_state=None) -> None:
         if dones is None:
-            self.state = hidden_state
+            self.state, self._kv = hidden_state, []
         elif self.state is not None:
             done = dones.bool()
             for t in self.state:
@@ -184,6 +223,7 @@ class MemoryModel(MLPModel):
     def detach_hidden_state(self, dones=None) -> None:
         if self.state is not None:
             self.state = tuple(t.detach() for t in self.state)
+        self._kv = [(k.detach(), v.detach()) for k, v in self._kv]
 
     def as_onnx(self, verbose: bool = False) -> nn.Module:
         return _OnnxMemoryModel(self)

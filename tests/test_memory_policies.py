@@ -98,6 +98,24 @@ def test_a_trajectory_minibatch_replays_the_rollout_and_never_crosses_a_reset(ki
     assert torch.allclose(changed[:, 1:], replay[:, 1:], atol=1e-6)
 
 
+def test_the_rollouts_key_value_cache_is_exact_and_refilled_after_the_parameters_change():
+    """The Transformer-XL's rollout projects only each new step's keys and values and caches the memory's;
+    its actions equal those of a policy that projects the whole memory at every step, also after an update
+    changed the parameters (the cache is then refilled from the carried memory)."""
+    steps = fake_obs(3, 8, seed=3)
+    cached, plain = actor_of("huwo", steps[0]), actor_of("huwo", steps[0])
+    plain.encoder.forward = lambda x, state, cache=None: type(plain.encoder).forward(plain.encoder, x, state)
+    with torch.inference_mode():
+        for t, obs in enumerate(steps):
+            if t == 4:  # an update between two rollouts, in place as an optimizer's step
+                with torch.no_grad():
+                    for p in cached.encoder.parameters():
+                        p.add_(0.05 * torch.randn_like(p))
+                plain.load_state_dict(cached.state_dict())
+            a, b = cached(obs), plain(obs)
+            assert (a - b).abs().max() < 1e-5, f"step {t}: the cache changed the actions"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", [k for k in POLICIES if k != "mlp"])  # the MLP: tests/test_learning.py
 def test_each_policy_kind_learns_on_a_tiny_task(kind, tmp_path):
