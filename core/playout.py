@@ -4,7 +4,8 @@ While training, the sim produces frames in bursts: ~24 env steps in half a secon
 nothing for the PPO update (~0.3 s). A viewer that shows the newest frame stalls in every update. The
 buffer instead plays the frames back on its own clock, a little behind the newest, at the rate sim time is
 being produced, and interpolates between the two frames around the play-out time. So every viewer tick
-shows a new pose and motion stays smooth across the update, at the cost of a fixed delay (`lag_s`).
+shows a new pose and motion stays smooth across the update, at the cost of a delay: `lag_s`, or longer
+when the source says its updates take longer (`expect_gap`), up to MAX_LAG_S.
 """
 
 from __future__ import annotations
@@ -19,12 +20,18 @@ from .frames import Frame
 
 RESET_JUMP = 0.3
 """a world whose base moves further than this between two frames was reset: snap, do not sweep [m]"""
+GAP_MARGIN = 1.25
+"""the lag covers the longest recent gap in production (a PPO update) by this factor"""
+MAX_LAG_S = 30.0
+"""the lag never grows beyond this, however long an update takes [s of wall clock]"""
 
 
 class PlayoutBuffer:
     def __init__(self, lag_s: float = 0.6, max_frames: int = 400):
         self.lag_s = lag_s
-        """how far behind the newest frame play-out runs [s of wall clock]"""
+        """how far behind the newest frame play-out runs at least [s of wall clock]"""
+        self.gaps: deque[float] = deque(maxlen=3)
+        """the last few gaps in production the source announced (its updates' durations) [s]"""
         self.frames: deque[Frame] = deque(maxlen=max_frames)
         self._arrivals: deque[tuple[float, float]] = deque(maxlen=200)
         """(wall time, sim time) of recent arrivals: the production rate"""
@@ -42,6 +49,16 @@ class PlayoutBuffer:
             self._arrivals.append((now, frame.t))
             self.count += 1
 
+    def expect_gap(self, seconds: float) -> None:
+        """The source went `seconds` without producing a frame (a policy with memory can take seconds per
+        update): play-out falls that far behind, so the page keeps moving through the next such gap."""
+        with self._lock:
+            self.gaps.append(float(seconds))
+
+    def lag(self) -> float:
+        """How far behind the newest frame play-out aims to run [s of wall clock]."""
+        return min(max(self.lag_s, GAP_MARGIN * max(self.gaps, default=0.0)), MAX_LAG_S)
+
     def rate(self) -> float:
         """Sim seconds produced per wall second over the recent arrivals (1.0 until known)."""
         if len(self._arrivals) < 2:
@@ -56,7 +73,7 @@ class PlayoutBuffer:
                 return None
             newest = self.frames[-1].t
             rate = self.rate()
-            lag = self.lag_s * rate  # the lag in sim seconds
+            lag = self.lag() * rate  # the lag in sim seconds
             target = newest - lag
             if self.play_t is None or self.play_t < target - 2 * lag:
                 self.play_t = max(target, self.frames[0].t)  # start, or far behind: catch up at once

@@ -193,6 +193,41 @@ def test_the_cli_names_runs_by_policy_and_refuses_ablations_of_others():
         Train(policy="huwo", memory_dim=30).ppo_cfg()
 
 
+def test_every_layer_calls_the_labs_drain_in_its_forward_and_its_backward():
+    from leglab.app.lab.live import drain_in_layers
+
+    net = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.ELU(), torch.nn.Linear(4, 1))
+    phase, calls = ["forward"], []
+    drain_in_layers(net, lambda: calls.append(phase[0]))
+    y = net(torch.randn(5, 3)).sum()
+    phase[0] = "backward"
+    y.backward()
+    assert calls == ["forward"] * 2 + ["backward"] * 2  # the two Linear layers; ELU holds no weights
+
+
+def test_the_lab_applies_a_slider_change_inside_huwos_world_model_update(tmp_path):
+    """HuWo's update runs for seconds with no env step: a change queued as its world-model phase starts is in
+    the sim's command before that phase ends."""
+    from leglab.app.lab.live import Lab
+    from leglab.app.lab.source import Change
+
+    ppo = PPOCfg.for_policy("huwo", num_steps_per_env=8, **TINY)
+    lab = Lab(tmp_path, train_cfg=EnvCfg(num_envs=8), num_shown=2, ppo=ppo, record=False)
+    alg, seen = lab.trainer.runner.alg, []
+    world_model_update = alg.world_model_update
+
+    def queued_at_start():
+        lab.apply(Change("vx", 0.37, worlds=np.array([1])))
+        losses = world_model_update()
+        seen.append(float(lab.env.command.cmd[1, 0]))
+        return losses
+
+    alg.world_model_update = queued_at_start
+    lab.trainer.run(iterations=1)
+    assert seen == [pytest.approx(0.37)]
+    assert list(lab.buffer.gaps) == [lab.trainer.last_stats.learn_s], "the page plays on through updates"
+
+
 @pytest.mark.slow
 def test_the_latent_plot_shows_a_huwo_policys_memory_units(browser, tmp_path):
     import time

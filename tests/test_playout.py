@@ -68,3 +68,41 @@ def test_nothing_new_while_paused():
         buf.push(frame(0.02 * (i + 1), 0.0), 0.02 * i)
     got = [buf.sample(0.5) for _ in range(5)]
     assert got[0] is not None and got[-1] is None
+
+
+def play(buf: PlayoutBuffer, rollout_s: float, update_s: float, bursts: int, expect: bool) -> list[float]:
+    """Sim times shown at 30 Hz while a source makes bursts of 24 steps over `rollout_s`, then updates for
+    `update_s` (announcing each update's length, as the lab does, when `expect`)."""
+    events, wall, t = [], 0.0, 0.0
+    for _ in range(bursts):
+        for _ in range(24):
+            t += 0.02
+            events.append((wall, t))
+            wall += rollout_s / 24
+        wall += update_s
+        events.append((wall, None))  # the update is over
+    shown, tick, i = [], 0.0, 0
+    while tick < wall:
+        while i < len(events) and events[i][0] <= tick:
+            w, st = events[i]
+            if st is None:
+                if expect:
+                    buf.expect_gap(update_s)
+            else:
+                buf.push(frame(st, st), w)
+            i += 1
+        f = buf.sample(1 / 30)
+        if tick > wall / 2:  # past the first updates, which set the lag
+            shown.append(np.nan if f is None else f.t)
+        tick += 1 / 30
+    return shown
+
+
+def test_a_seconds_long_update_plays_on_when_the_source_announces_it():
+    """A Transformer-XL's update takes seconds: told so, the buffer runs that far behind and a new pose
+    shows on every tick through the update; untold, the page freezes for most of it."""
+    told = play(PlayoutBuffer(lag_s=0.6), 1.8, 7.0, 16, expect=True)
+    assert not np.isnan(told).any() and np.all(np.diff(told) > 0)
+    untold = play(PlayoutBuffer(lag_s=0.6), 1.8, 7.0, 16, expect=False)
+    still = np.isnan(untold) | (np.diff(untold, prepend=np.nan) <= 0)
+    assert still.mean() > 0.5

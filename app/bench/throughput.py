@@ -125,7 +125,9 @@ def train_sps(
     """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
-    `parts`, when given, receives the mean seconds per iteration of the rollout and of the update.
+    `parts`, when given, receives the mean seconds per iteration of the rollout and of the update, and the
+    networks' floating-point work per iteration in each (`rollout_gflop_per_it`, `update_gflop_per_it`,
+    counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention).
     """
     from ...core.recording import fresh_session_path
     from ..lab.live import SHOWN_WORLDS, follow_training, record_session
@@ -138,7 +140,10 @@ def train_sps(
                 trainer.env, fresh_session_path(Path(d)), SHOWN_WORLDS, trainer.config_text
             )
             follow_training(trainer, stream, recorder)
-        trainer.run(iterations=1)
+        if parts is None:
+            trainer.run(iterations=1)
+        else:
+            parts |= count_flops(trainer)
         times: list[tuple[float, float]] = []
         trainer.listeners.append(lambda s: times.append((s.collect_s, s.learn_s)))
         t0 = time.perf_counter()
@@ -152,10 +157,48 @@ def train_sps(
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
 
 
+def count_flops(trainer: Trainer) -> dict[str, float]:
+    """Run one iteration, counting the networks' GFLOP in the rollout (every `act`) and in the update."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    alg, counted = trainer.runner.alg, {"rollout": 0, "update": 0}
+
+    def counting(name: str, fn):
+        def run(*args, **kwargs):
+            with FlopCounterMode(display=False) as fc:
+                out = fn(*args, **kwargs)
+            counted[name] += fc.get_total_flops()
+            return out
+
+        return run
+
+    act, update = alg.act, alg.update
+    alg.act, alg.update = counting("rollout", act), counting("update", update)
+    try:
+        trainer.run(iterations=1)
+    finally:
+        alg.act, alg.update = act, update
+    return {f"{k}_gflop_per_it": v / 1e9 for k, v in counted.items()}
+
+
+def sgemm_gflops(seconds: float = 1.0) -> float:
+    """This machine's float32 matrix-product rate on all its threads, at a Transformer block's shapes
+    (4096 tokens × 128 → 256): what a network's GFLOP cost at best here."""
+    a, b = torch.randn(4096, 128), torch.randn(128, 256)
+    n, dt = _timed(lambda: a @ b, seconds)
+    return n * 2 * 4096 * 128 * 256 / dt / 1e9
+
+
 def policy_cost(cfg: EnvCfg, iterations: int, ppo: PPOCfg, train: float, parts: dict) -> dict:
     """The MLP's training timed beside another policy family's, and where each one's time goes."""
     mlp_parts: dict = {}
     mlp = train_sps(cfg, iterations, parts=mlp_parts, ppo=PPOCfg())
+    gflops = sgemm_gflops()
+    mlp_s = PPOCfg().num_steps_per_env * cfg.num_envs / mlp
+    extra_gflop = sum(
+        parts[f"{k}_gflop_per_it"] - mlp_parts[f"{k}_gflop_per_it"] for k in ("rollout", "update")
+    )
+    floor = mlp_s + extra_gflop / gflops
     return {
         "policy": ppo.policy,
         "policy_sizes": {k: getattr(ppo, k) for k in ("memory_dim", "blocks", "heads", "memory")},
@@ -166,6 +209,13 @@ def policy_cost(cfg: EnvCfg, iterations: int, ppo: PPOCfg, train: float, parts: 
         # the policy's extra seconds per iteration, split into the rollout's forwards and the update
         "extra_collect_s_per_it": parts["collect_s_per_it"] - mlp_parts["collect_s_per_it"],
         "extra_update_s_per_it": parts["update_s_per_it"] - mlp_parts["update_s_per_it"],
+        "mlp_rollout_gflop_per_it": mlp_parts["rollout_gflop_per_it"],
+        "mlp_update_gflop_per_it": mlp_parts["update_gflop_per_it"],
+        "sgemm_gflops": gflops,
+        # at best the policy's networks cost their GFLOP at the machine's matrix-product rate, on top of the
+        # MLP's iteration: the ratio no implementation of these sizes beats on this machine
+        "policy_floor_s_per_it": floor,
+        "ratio_ceiling_at_sgemm_rate": mlp_s / floor,
     }
 
 
@@ -321,6 +371,12 @@ def print_bench(res: dict) -> None:
             f"  {res['policy']} costs {res['extra_collect_s_per_it']:+.3f} s per iteration in the rollout and"
             f" {res['extra_update_s_per_it']:+.3f} s in the update beside the MLP's"
             f" {res['mlp_collect_s_per_it']:.3f} s and {res['mlp_update_s_per_it']:.3f} s"
+        )
+        print(
+            f"  its networks do {res['rollout_gflop_per_it']:.1f} GFLOP per iteration in the rollout and"
+            f" {res['update_gflop_per_it']:.1f} in the update (the MLP's {res['mlp_rollout_gflop_per_it']:.1f}"
+            f" and {res['mlp_update_gflop_per_it']:.1f}); at this machine's {res['sgemm_gflops']:.0f} GFLOP/s"
+            f" of matrix products the ratio cannot pass {res['ratio_ceiling_at_sgemm_rate']:.2f}"
         )
     if "terrain_limit_sps" in res:
         t = res["terrain_limit_sps"]

@@ -38,6 +38,8 @@ SHOWN_WORLDS = 16
 TRAIN_RECORD_HZ = 10.0
 """frames per simulated second a training session records by default (play sessions record every step):
 at every step, 16 worlds took about 31 KB per env step (149 MB for 200 iterations)"""
+DRAIN_EVERY_S = 0.02
+"""during an update, the sim thread applies queued changes at most this often [s of wall clock]"""
 MAX_QUEUED = 256
 """changes waiting for the sim thread at most; a page flooding it is refused beyond this"""
 RECORD_MAX_GB = 2.0
@@ -97,6 +99,21 @@ def follow_training(trainer: Trainer, stream: FrameStream, recorder: Recorder | 
     stream.latent_source = lambda: trainer.latents.latest
 
 
+def drain_in_layers(net: torch.nn.Module, drain) -> None:
+    """Call `drain` as each layer of `net` runs: after its forward, and when its output's gradient is
+    computed in a backward pass (on the calling thread, as CPU autograd runs)."""
+
+    def after_forward(module, args, out) -> None:
+        drain()
+        out = out[0] if isinstance(out, tuple) else out
+        if isinstance(out, torch.Tensor) and out.requires_grad:
+            out.register_hook(lambda grad: drain())
+
+    for m in net.modules():
+        if next(m.children(), None) is None and next(m.parameters(recurse=False), None) is not None:
+            m.register_forward_hook(after_forward)
+
+
 TSNE_LABELS = ("auto", "gait", "command", "terrain", "level")
 """what the t-SNE panel's points are labelled by; auto: the gait for a gait-conditioned policy, else vx"""
 
@@ -151,6 +168,7 @@ class Lab:
         self.applied: list[Change] = []
         """the last 1000 changes the sim thread took from the queue (applied or refused), oldest first"""
         self._notices: queue.Queue[tuple[str, str]] = queue.Queue()
+        self._drained_at = 0.0
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             robot = get_robot(cfg.robot, cfg.robot_cfg).name
@@ -161,12 +179,14 @@ class Lab:
             self.trainer.listeners.append(self._on_iteration)
             self.env = self.trainer.env
             self.latents = self.trainer.latents
-            # the PPO update runs no env steps for a few hundred ms: the sim thread applies queued
-            # changes at each mini-batch's actor and critic forward and after each optimizer step too
+            # the update runs no env steps (a few hundred ms for an MLP, seconds for a Transformer-XL): the
+            # sim thread applies queued changes as its layers run, forward and backward, and after each
+            # optimizer step too
             alg = self.trainer.runner.alg
             for net in (alg.actor, alg.critic):
-                net.register_forward_pre_hook(lambda module, args: self._drain())
-            alg.optimizer.register_step_post_hook(lambda opt, args, kwargs: self._drain())
+                drain_in_layers(net, self._drain_soon)
+            for opt in (v for v in vars(alg).values() if isinstance(v, torch.optim.Optimizer)):
+                opt.register_step_post_hook(lambda opt, args, kwargs: self._drain())
             rrd = fresh_session_path(self.run_dir) if record else None
             config_text = f"```json\n{self.trainer.config_text}\n```"
         else:
@@ -384,7 +404,12 @@ class Lab:
             ids = np.random.default_rng().choice(env.num_envs, size=min(32, env.num_envs), replace=False)
             self.tsne.add(latents[ids], tsne_labels(env, ids, self.tsne_label))
 
+    def _drain_soon(self) -> None:
+        if time.perf_counter() - self._drained_at >= DRAIN_EVERY_S:
+            self._drain()
+
     def _drain(self) -> None:
+        self._drained_at = time.perf_counter()
         while True:
             try:
                 ch = self.queue.get_nowait()
@@ -468,6 +493,7 @@ class Lab:
 
     def _on_iteration(self, stats: IterationStats) -> None:
         self.train_stats = stats
+        self.buffer.expect_gap(stats.learn_s)  # the page plays on through the next update
         if self.env.levels is not None:
             self.level_history.append((stats.iteration, self.env.levels.mean_level()))
 
