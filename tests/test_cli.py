@@ -168,6 +168,18 @@ def test_bench_splits_an_iteration_into_rollout_and_update(capsys):
     assert res["train_ratio"] <= res["ratio_ceiling_with_this_update"] * 1.1
 
 
+def test_bench_policy_counts_each_familys_work_and_the_ceiling_it_leaves(capsys):
+    """bench --policy times a memory policy beside the MLP and says where the time goes: the networks'
+    GFLOP per iteration, and the ratio those leave at the machine's matrix-product rate."""
+    args = ["bench", "--policy", "huwo", "--memory-dim", "64", "--blocks", "2"]  # the report's sizes
+    assert main([*args, "--num-envs", "16", "--seconds", "0.2", "--iterations", "2", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert res["update_gflop_per_it"] > res["mlp_update_gflop_per_it"] > 0
+    assert res["rollout_gflop_per_it"] > res["mlp_rollout_gflop_per_it"] > 0
+    assert res["sgemm_gflops"] > 1 and 0 < res["ratio_ceiling_at_sgemm_rate"] < 1
+    assert res["policy_train_ratio"] == pytest.approx(res["train_sps"] / res["mlp_train_sps"])
+
+
 def test_eval_on_a_terrain_type_and_level_reports_them(tiny_run):
     r = run(
         "eval",

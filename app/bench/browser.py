@@ -221,6 +221,7 @@ def browser_bench(
     res["policy"] = ppo.policy
     res |= {f"mlp_{k}": mlp[k] for k in ("page_fps", "viewer_fps", "slider_p50_ms", "slider_p95_ms")}
     res["page_fps_ratio"] = res["page_fps"] / mlp["page_fps"]
+    res["viewer_fps_ratio"] = res["viewer_fps"] / mlp["viewer_fps"]  # new poses sent: is the page live
     res["slider_p50_ratio"] = res["slider_p50_ms"] / mlp["slider_p50_ms"]
     res["slider_p95_ratio"] = res["slider_p95_ms"] / mlp["slider_p95_ms"]
     return res
@@ -272,6 +273,8 @@ def _page_figures(
             # past the first PPO iteration, and long enough for viser's adaptive render scale to settle
             # (it steps once per 2.5 s of slow frames, down to 0.75× the device pixel ratio)
             time.sleep(WARMUP_S)
+            if run_dir is None:
+                settle_training(lab)
             f0, t0 = viewer.frames_shown, time.perf_counter()
             page.evaluate("() => { __leglabDraws.calls = 0; __leglabDraws.indices = 0; }")
             cdp = page.context.new_cdp_session(page)
@@ -320,6 +323,20 @@ def _page_figures(
     } | drive
 
 
+def settle_training(lab, iterations: int = 2, timeout_s: float = 600.0) -> None:
+    """Wait past the lab's first `iterations` updates and until the page's play-out has fallen as far behind
+    as those updates took (it falls behind at half speed): a policy whose update takes seconds is then
+    measured as it trains for hours, not in its first minute."""
+    deadline = time.perf_counter() + timeout_s
+    while lab.train_stats is None or lab.train_stats.iteration < iterations:
+        if time.perf_counter() > deadline:
+            raise RuntimeError(
+                f"the lab did not finish {iterations} training iterations in {timeout_s:.0f} s"
+            )
+        time.sleep(0.2)
+    time.sleep(2 * lab.buffer.lag())
+
+
 def drive_check(page, lab, world: int, hold_s: float = 3.0, within_s: float = 3.0) -> dict:
     """Hold W for `hold_s` in the page, then let go: the world's measured vx at the end of the hold, and how
     long after the release it fell under 0.1 m/s (None: not within `within_s`). vx is the trunk's velocimeter,
@@ -361,7 +378,8 @@ def print_browser_bench(res: dict) -> None:
         print(
             f"beside the MLP: {res['mlp_page_fps']:.1f} fps, slider p50 {res['mlp_slider_p50_ms']:.0f} ms; "
             f"{res['policy']} keeps {res['page_fps_ratio']:.2f} × its frame rate and "
-            f"{res['slider_p50_ratio']:.2f} × its slider latency (p95 {res['slider_p95_ratio']:.2f} ×)"
+            f"{res['slider_p50_ratio']:.2f} × its slider latency (p95 {res['slider_p95_ratio']:.2f} ×); the server"
+            f" sent {res['viewer_fps_ratio']:.2f} × the MLP's scene updates ({res['mlp_viewer_fps']:.1f}/s)"
         )
     if "drive_vx_after_hold" in res:
         stop = res["drive_stop_s"]
