@@ -96,14 +96,13 @@ class TransformerXL(nn.Module):
         cached = cache is not None and len(cache) == self.num_blocks
         new, kvs = [], []
         for i, block in enumerate(self.blocks):
+            # the block's last M inputs: the newest of its memory, then this segment's steps
+            new.append(torch.cat([mem[:, i, T:], h[:, -M:]], 1) if T < M else h[:, -M:])
             if cached:
                 ks, vs = block.keys_values(h)
                 ks, vs = torch.cat([cache[i][0], ks], 1), torch.cat([cache[i][1], vs], 1)
-                new.append(torch.cat([mem[:, i, T:], h[:, -M:]], 1) if T < M else h[:, -M:])
             else:
-                tokens = torch.cat([mem[:, i], h], dim=1)
-                ks, vs = block.keys_values(tokens)
-                new.append(tokens[:, -M:])
+                ks, vs = block.keys_values(torch.cat([mem[:, i], h], dim=1))
             kvs.append((ks[:, -M:], vs[:, -M:]))
             h = block(h, ks, vs, allowed, dist)
         if cache is not None:
