@@ -640,6 +640,9 @@ class Report:
     methods: tuple[str, ...] | None = None
     """only these methods: inl, mimic, bc_curriculum, inl_fixed_start (gaits); mlp, lstm, window, huwo, oracle,
     huwo_no_estimator, huwo_no_regression, huwo_no_wm (huwo)"""
+    robot: str = "quadruped"
+    """huwo: the robot every method trains, a built-in (`leglab robots`) or an MJCF/URDF file; it walks its
+    default gait (trot, or walk without one)"""
     table1: bool = False
     """huwo: the transformers at Table 1's sizes (128 wide, 4 blocks) instead of the report's 64 × 2"""
     iml_factor: int = 1
@@ -655,6 +658,8 @@ class Report:
     def __call__(self) -> None:
         from .outputs.report import ReportPlan, command_line, run_report
 
+        if self.robot != "quadruped" and self.name != "huwo":
+            raise ValueError(f"--robot applies to `report huwo`; `report {self.name}` has its own robot")
         out = self.out or Path("reports") / self.name
         runs = self.runs or Path("runs") / (
             f"report_{self.name}_quick" if self.quick else f"report_{self.name}"
@@ -672,9 +677,9 @@ class Report:
             from .outputs.huwo_report import HuwoPlan, run_huwo_report
 
             plan = HuwoPlan.make(
-                self.quick, self.env_steps, self.num_envs, self.seed, self.methods, self.table1
+                self.quick, self.env_steps, self.num_envs, self.seed, self.methods, self.table1, self.robot
             )
-            lim = limit_sps("quadruped", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
+            lim = limit_sps(plan.robot, plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
             run_huwo_report(plan, out, runs, command_line(ARGV), lim)
             return
         if self.name == "terrain":

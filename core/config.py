@@ -63,7 +63,7 @@ class ActionCfg:
     """scale of the joint action [rad per unit]"""
     period: float = 0.5
     """nominal gait period T [s] (2 Hz)"""
-    gait_periods: dict[str, float] = field(default_factory=lambda: {"step": 0.8})
+    gait_periods: dict[str, float] = field(default_factory=lambda: {"step": 0.8, "hop": 0.4})
     """per-gait overrides of `period` [s] (why step has its own: reports/gaits/NOTES.md)"""
     amplitude: float = 0.35
     """nominal feedforward thigh flexion at peak swing [rad] (0.25 before issue 19: a higher swing keeps the
@@ -112,6 +112,10 @@ class RewardCfg:
             "pace": {"gait_contact": 2.0},
             "bound": {"gait_contact": 2.0},
             "pronk": {"gait_contact": 4.0},
+            # the biped's jumps leave the ground only with a strong contact term, and the vertical-velocity
+            # penalty would fight the take-off (reports/biped_gaits/README.md)
+            "jump": {"gait_contact": 4.0, "lin_vel_z_l2": 0.0},
+            "hop": {"gait_contact": 4.0, "lin_vel_z_l2": 0.0},
         }
     )
     """per-gait overrides of `weights` (how they were chosen: reports/gaits/NOTES.md)"""

@@ -41,7 +41,8 @@ GAIT_TABLES: dict[int, dict[str, Gait]] = {
     # seed 000's six biped gaits by instruction (stepping, walking, level walking, march walking, jumping,
     # hopping): the seed shows them as clips, so the tables are ours. The walks alternate the legs with a double
     # support phase; a level walk keeps the feet low and the trunk level, a march lifts the knees high; a
-    # jump takes off from both feet with a long stance, a hop is a quick small spring on both.
+    # jump takes off from both feet with a long flight (0.2 s at the 0.5 s period), a hop is a quick small
+    # spring on both (0.12 s of flight at its own 0.4 s period: ActionCfg.gait_periods).
     2: _table(
         Gait("stand", (0.0, 0.0), 1.0),
         Gait("step", (0.0, 0.5), 0.5),
@@ -49,7 +50,7 @@ GAIT_TABLES: dict[int, dict[str, Gait]] = {
         Gait("level_walk", (0.0, 0.5), 0.65, lift=0.6),
         Gait("march", (0.0, 0.5), 0.5, lift=1.6),
         Gait("jump", (0.0, 0.0), 0.6, lift=1.3),
-        Gait("hop", (0.0, 0.0), 0.5),
+        Gait("hop", (0.0, 0.0), 0.7),
     ),
 }
 GAITS = GAIT_TABLES[4]

@@ -84,6 +84,26 @@ def test_the_biped_lifts_a_level_sole_and_has_seed_000s_gaits():
     assert lifts["march"] > lifts["walk"] > lifts["level_walk"]
 
 
+def test_the_bipeds_jump_flies_longer_than_its_quick_hop_and_neither_is_penalised_for_rising():
+    flights, periods = {}, {}
+    for gait in ("jump", "hop", "walk"):
+        env = VelocityEnv(EnvCfg(robot="biped", gait=gait, num_envs=2))
+        env.command.hold({"vx": 0.0, "period_scale": 1.0, "amplitude_scale": 1.0}, gait)
+        env.reset_now(np.arange(2))
+        periods[gait] = float(env.period[0])
+        airborne = []  # the schedule wants both feet off the ground
+        for _ in range(int(round(2 * periods[gait] / env.dt))):
+            env.step(torch.zeros(2, env.num_actions))
+            airborne.append(not env.desired_contacts[0].any())
+        flights[gait] = sum(airborne) * env.dt / 2  # per cycle [s]
+        weights = env.cfg.rewards.for_gait(gait)
+        if gait != "walk":
+            assert weights["lin_vel_z_l2"] == 0.0 and weights["gait_contact"] > 1.0
+    assert flights["walk"] == 0.0, "a walk always has a foot down"
+    assert 0.08 < flights["hop"] < flights["jump"], f"flight per cycle [s]: {flights}"
+    assert periods["hop"] < periods["jump"], "a hop is quick"
+
+
 @pytest.mark.slow
 def test_the_page_shows_a_biped_and_its_own_joint_groups(browser, tmp_path):
     cfg = EnvCfg(robot="biped", gait="walk", num_envs=8)

@@ -268,6 +268,18 @@ def test_the_huwo_report_writes_its_figures_and_the_ranking_keys(tmp_path):
     assert all(m["train_wall_s_this_call"] == 0.0 for m in again["methods"].values())
 
 
+def test_the_huwo_report_trains_the_robot_it_is_given_on_its_default_gait(tmp_path):
+    from leglab.app.outputs.huwo_report import HuwoPlan, train
+
+    with pytest.raises(ValueError, match="valid robots: bennett, biped, quadruped"):
+        HuwoPlan.make(True, None, None, 0, ("mlp",), False, robot="robodog")
+    plan = HuwoPlan.make(True, 24 * 32, 32, 0, ("mlp",), False, robot="biped")
+    train(plan, "mlp", tmp_path / "mlp")
+    env = json.loads((tmp_path / "mlp" / "config.json").read_text())["env"]
+    assert (env["robot"], env["gait"], env["terrain"]) == ("biped", "walk", "grid")
+    assert HuwoPlan.make(True, None, None, 0, ("mlp",), False).robot == "quadruped"
+
+
 def test_the_ranking_target_compares_huwo_with_mlp_lstm_and_oracle():
     from leglab.app.outputs.huwo_report import ranking
 

@@ -100,11 +100,11 @@ def readme(s: dict) -> str:
     plan, vx, lim = s["plan"], s["vx_error_median"], s["machine"]["limit_sps"]
     methods = list(s["methods"])
     lines = [
-        "# Policies with memory: seed 002's comparison on the quadruped",
+        f"# Policies with memory: seed 002's comparison on the {s.get('robot', 'quadruped')}",
         "",
         f"Made by `{s['command']}` on {s['machine']['processor']} (physics limit {lim:.0f} env steps/s, flat).",
         "",
-        f"- Every method: the INL trot on the terrain grid with the fair level curriculum and domain "
+        f"- Every method: the INL {s.get('gait', 'trot')} on the terrain grid with the fair level curriculum and domain "
         f"randomization, {plan['num_envs']} worlds, seed {plan['seed']}, **{plan['env_steps']:,} env "
         "steps each** (the same budget), every critic seeing the privileged state and the height scan.",
         f"- Transformer sizes: {plan['sizes']} (Table 1 is 128 wide, 4 blocks, 4 heads, memory 8: "

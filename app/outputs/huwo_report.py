@@ -1,6 +1,6 @@
 """`leglab report huwo`: seed 002's comparison of policies with memory (reports/huwo/).
 
-Every method trains the quadruped's INL trot on the terrain grid with the fair level curriculum and domain
+Every method trains one robot's INL gait (the quadruped's trot by default, `--robot` for another) on the terrain grid with the fair level curriculum and domain
 randomization, for the same env-step budget, its critic seeing the privileged state and the height scan
 (asymmetric actor-critic for all). Then:
 - Fig. 4: terrain level and mean reward over env steps;
@@ -23,11 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from ...core.config import EnvCfg
+from ...core.gaits import default_gait
 from ...policies.checkpoints import list_checkpoints
 from ...policies.evaluate import EvalCommand, fixed_command_env
 from ...policies.policy import LatentTap
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
+from ...robots import get_robot
 from .terrain_report import check_budget, grid_dr_cfg, level_curve, processor
 
 METHODS: dict[str, dict] = {
@@ -51,6 +53,9 @@ one session on 2 cores (`--table1` uses Table 1's 128 × 4)"""
 
 @dataclass
 class HuwoPlan:
+    robot: str = "quadruped"
+    """the robot every method trains: a built-in name or an MJCF/URDF file; it walks its default gait (trot,
+    or walk without one)"""
     env_steps: int = 1_000_000
     """training budget per method [env steps], the same for every method"""
     num_envs: int = 512
@@ -68,10 +73,21 @@ class HuwoPlan:
     course_seconds: float = 16.0
 
     @staticmethod
-    def make(quick: bool, env_steps: int | None, num_envs: int | None, seed: int, methods, table1: bool):
-        p = HuwoPlan(seed=seed)
+    def make(
+        quick: bool,
+        env_steps: int | None,
+        num_envs: int | None,
+        seed: int,
+        methods,
+        table1: bool,
+        robot: str = "quadruped",
+    ):
+        get_robot(robot)  # an unknown name lists the valid ones before anything trains
+        p = HuwoPlan(robot=robot, seed=seed)
         if quick:  # CI: a few iterations of tiny models, short evaluations
-            p = HuwoPlan(env_steps=3 * 24 * 64, num_envs=64, seed=seed, eval_worlds=2, eval_seconds=2.0)
+            p = HuwoPlan(
+                robot=robot, env_steps=3 * 24 * 64, num_envs=64, seed=seed, eval_worlds=2, eval_seconds=2.0
+            )
             p.sizes = {"memory_dim": 16, "blocks": 1, "heads": 2, "memory": 4}
             p.course_seconds = 2.0
         if table1:
@@ -91,6 +107,7 @@ class HuwoPlan:
 
 def train_cfg(plan: HuwoPlan) -> EnvCfg:
     cfg = grid_dr_cfg(plan.num_envs, plan.seed)
+    cfg.robot, cfg.gait = plan.robot, default_gait(get_robot(plan.robot).num_feet)
     cfg.height_scan = True  # every critic sees the ground; only the oracle's actor does
     return cfg
 
@@ -225,6 +242,8 @@ def run_huwo_report(plan: HuwoPlan, out: Path, runs: Path, command: str, limit_s
     vx_med = {t: {m: methods[m]["terrains"][t]["vx_error_median"] for m in methods} for t in TERRAINS}
     summary = {
         "command": command,
+        "robot": get_robot(plan.robot).name,
+        "gait": train_cfg(plan).gait,
         "plan": asdict(plan) | {"methods": list(plan.methods)},
         "machine": {"processor": processor(), "limit_sps": limit_sps},
         "budget_env_steps_per_method": plan.env_steps,
