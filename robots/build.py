@@ -38,6 +38,55 @@ def float_the_root(spec: mujoco.MjSpec, notes: list[str]) -> None:
         notes.append(f"URDF: a free joint added to the root link {root.name!r}")
 
 
+TASK_TIMESTEP = 0.005
+"""the built-in robots' physics step [s]: with the task's decimation of 4, a 20 ms (50 Hz) policy step"""
+
+
+def retime(spec: mujoco.MjSpec, model: mujoco.MjModel, o: Overrides, notes: list[str]) -> None:
+    """Every robot steps at the built-ins' 5 ms with implicitfast, unless the override file gives a timestep.
+
+    A model's own step is chosen for its simulator, not for a policy: MuJoCo's 2 ms default (every URDF, many
+    MJCFs) would make the env step 8 ms, so PPO's horizon, the gait's period in steps and the rewards' dt
+    would all differ from the task's. Explicit Euler is unstable with PD damping on light links at this step;
+    RK4 costs four evaluations per step."""
+    dt = float(o.timestep or TASK_TIMESTEP)
+    before = (float(model.opt.timestep), mujoco.mjtIntegrator(model.opt.integrator).name)
+    spec.option.timestep, spec.option.integrator = dt, mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    if not np.isclose(before[0], dt) or before[1] != "mjINT_IMPLICITFAST":
+        notes.append(
+            f"physics: the model's {before[0] * 1000:g} ms {before[1].removeprefix('mjINT_')} step → "
+            f"{dt * 1000:g} ms implicitfast"
+            + ("" if o.timestep else ' (leglab\'s; "timestep" in the override file to change)')
+        )
+
+
+def balance_inertias(spec: mujoco.MjSpec, path: Path, notes: list[str]) -> None:
+    """Description packages often ship link inertias that break the triangle inequality (A + B ≥ C), which
+    MuJoCo refuses unless `balanceinertia` is on. Compile once with it and write the balanced values back
+    into the bodies, so the saved task model compiles as it is."""
+    try:
+        spec.compile()
+        return
+    except ValueError as e:
+        if "balanceinertia" not in str(e):
+            return  # the caller's compile reports it
+    spec.compiler.balanceinertia = True
+    model = compile_spec(spec, path)
+    changed = []
+    for b in spec.bodies[1:]:
+        i = model.body(b.name).id
+        if not np.allclose(b.inertia, model.body_inertia[i]):
+            changed.append(b.name)
+        b.explicitinertial = True
+        b.mass, b.ipos, b.iquat = float(model.body_mass[i]), model.body_ipos[i], model.body_iquat[i]
+        b.inertia, b.fullinertia = model.body_inertia[i], [np.nan] * 6
+    spec.compiler.balanceinertia = False
+    notes.append(
+        f"inertia: {len(changed)} link(s) broke A + B >= C and were balanced by MuJoCo's balanceinertia "
+        f"({', '.join(changed[:4])}{', …' if len(changed) > 4 else ''})"
+    )
+
+
 def name_everything(spec: mujoco.MjSpec) -> None:
     for kind, items in (("body", spec.bodies), ("joint", spec.joints), ("geom", spec.geoms)):
         taken = {x.name for x in items if x.name}
@@ -80,9 +129,6 @@ def add_task_parts(
         sj.stiffness = [held_kp, 0.0, 0.0]
         sj.springref = float(qpos[model.jnt_qposadr[j]])
         sj.damping = [max(float(sj.damping[0]), held_kp / 30.0), 0.0, 0.0]
-    # PD damping on light links is unstable under explicit Euler at a policy-scale timestep
-    if spec.option.integrator == mujoco.mjtIntegrator.mjINT_EULER:
-        spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     tb = body(trunk)
     tb.add_site(name="leglab_imu")
     r = max(

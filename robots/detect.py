@@ -14,7 +14,8 @@ What is found, and how (`leglab robots inspect PATH` prints it, with the reasons
   actuator's or the joint's own torque limit, else 4 × the static leg load (m g L / legs);
 - the lift: per leg, the joint motion that raises the foot straight up (the pseudo-inverse of the foot's
   Jacobian), scaled so the first joint that moves much (a thigh) moves by ±1: the feedforward's swing shape on any leg.
-Then, through MjSpec: the implicitfast integrator in place of Euler (PD damping on light links), a ground
+Then, through MjSpec: the built-ins' 5 ms step with implicitfast (`build.retime`: the policy then runs at 50
+Hz like theirs, whatever step the file chose), balanced inertias where MuJoCo refuses a URDF's, a ground
 plane if there is none, an IMU site with gyro and velocimeter, a touch sensor
 on each foot and on the trunk, a "home" keyframe, and contact exclusions within each leg.
 """
@@ -31,12 +32,14 @@ import numpy as np
 from .build import (
     absolute_asset_dirs,
     add_task_parts,
+    balance_inertias,
     compile_spec,
     float_the_root,
     floor_name,
     geom_bottom,
     lift_dirs,
     name_everything,
+    retime,
     settle,
     slow_meshes,
 )
@@ -104,6 +107,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     if is_urdf:
         float_the_root(spec, notes)
     name_everything(spec)
+    balance_inertias(spec, path, notes)
     model = compile_spec(spec, path)
     free = np.flatnonzero(model.jnt_type == int(mujoco.mjtJoint.mjJNT_FREE))
     if free.size == 0:
@@ -147,6 +151,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
 
     foot_geoms = [_lowest_geom(model, data, f) for f in feet]
     add_task_parts(spec, model, qpos, trunk, feet, foot_geoms, legs, joints, held, kp, kd, tau, held_kp, o)
+    retime(spec, model, o, notes)
     slow = slow_meshes(model, spec, o, notes)
     # the task's model: actuators in leg order, sensors, ground, keyframe
     qadr = model.jnt_qposadr[joints]
@@ -223,6 +228,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
         "lift": dict(zip(jname, robot.lift_dirs, strict=True)),
         "base_height": robot.base_height,
         "control": list(o.control),
+        "timestep": o.timestep,
         "collision": o.collision,
     }
     return det

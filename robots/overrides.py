@@ -32,6 +32,8 @@ class Overrides:
     """standing trunk height [m] (default: measured by settling)"""
     control: list[str] = field(default_factory=list)
     """held joints (arms, a waist) to put in the action after the legs' joints, instead of holding them"""
+    timestep: float | None = None
+    """physics step [s] of the task model (default 0.005, the built-ins': the policy step is 4 of them)"""
     collision: str = "mesh"
     """'mesh' keeps collision meshes; 'primitive' fits capsules to them (faster batches)"""
 
@@ -52,4 +54,8 @@ class Overrides:
             raise ValueError(f"{path}: unknown keys {', '.join(unknown)}; valid keys: {', '.join(valid)}")
         if d.get("collision", "mesh") not in ("mesh", "primitive"):
             raise ValueError(f"{path}: collision must be 'mesh' or 'primitive', got {d['collision']!r}")
+        if d.get("timestep") is not None and not (
+            isinstance(d["timestep"], int | float) and d["timestep"] > 0
+        ):
+            raise ValueError(f"{path}: timestep must be a positive number of seconds, got {d['timestep']!r}")
         return Overrides(**d)

@@ -149,6 +149,36 @@ def test_a_urdf_gets_a_floating_base_and_its_effort_limits(tmp_path):
     assert stands(str(path), seconds=3.0)[1] > 0.95
 
 
+def test_every_robot_steps_at_the_tasks_5_ms_so_its_policy_runs_at_50_hz_unless_the_override_says(tmp_path):
+    path = write(tmp_path, "bot.urdf", urdf())  # a URDF gets MuJoCo's 2 ms explicit Euler
+    assert mujoco.MjSpec.from_file(str(path)).compile().opt.timestep == 0.002
+    det = detect(path)
+    assert any("2 ms EULER step → 5 ms implicitfast" in n for n in det.notes)
+    env = VelocityEnv(EnvCfg(robot=str(path), num_envs=2, gait="stand"))
+    assert env.dt == pytest.approx(0.02) and env.max_episode_length == 1000
+    cfg = write(tmp_path, "o.json", json.dumps({"timestep": 0.0025}))
+    assert get_robot(str(path), cfg).load_model().opt.timestep == 0.0025
+    with pytest.raises(ValueError, match="timestep must be a positive number of seconds, got -1"):
+        get_robot(str(path), write(tmp_path, "bad.json", json.dumps({"timestep": -1})))
+
+
+def test_a_urdf_with_inertias_mujoco_refuses_is_balanced_once_and_its_saved_model_compiles(tmp_path):
+    # izz > ixx + iyy: MuJoCo refuses the link unless balanceinertia is on (pybullet's mini cheetah)
+    bad = urdf().replace(
+        '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4"', '<inertia ixx="1e-4" iyy="1e-4" izz="5e-4"'
+    )
+    path = write(tmp_path, "lopsided.urdf", bad)
+    with pytest.raises(ValueError, match="balanceinertia"):
+        mujoco.MjSpec.from_file(str(path)).compile()
+    det = detect(path)
+    assert any("balanced by MuJoCo's balanceinertia" in n for n in det.notes)
+    model = mujoco.MjSpec.from_string(det.robot.xml).compile()  # the saved model needs no flag
+    inertia = np.sort(model.body_inertia[1:], axis=1)
+    assert np.all(inertia[:, 0] + inertia[:, 1] >= inertia[:, 2] * (1 - 1e-9))
+    assert det.robot.num_joints == 8
+    assert not any("balanceinertia" in n for n in detect(write(tmp_path, "ok.urdf", urdf())).notes)
+
+
 def test_what_is_not_a_legged_robot_says_what_is_missing(tmp_path):
     with pytest.raises(NotLegged, match="no free joint"):
         detect(write(tmp_path, "arm.xml", NOT_LEGGED))
