@@ -1,8 +1,8 @@
 """`leglab report huwo`: seed 002's comparison of policies with memory (reports/huwo/).
 
-Every method trains one robot's INL gait (the quadruped's trot by default, `--robot` for another) on the terrain grid with the fair level curriculum and domain
-randomization, for the same env-step budget, its critic seeing the privileged state and the height scan
-(asymmetric actor-critic for all). Then:
+Every method trains one robot's INL gait (the quadruped's trot by default, `--robot` for another) on the
+terrain grid with the fair level curriculum and domain randomization, for the same env-step budget, its
+critic seeing the privileged state and the height scan (asymmetric actor-critic for all). Then:
 - Fig. 4: terrain level and mean reward over env steps;
 - Fig. 5: a sinusoidal vx command (0 → 1 m/s, period 10 s) on plane, slope, stairs and discrete ground,
   actual vs commanded, and the per-world vx error as box plots;
