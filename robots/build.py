@@ -60,16 +60,15 @@ def retime(spec: mujoco.MjSpec, model: mujoco.MjModel, o: Overrides, notes: list
         )
 
 
-def balance_inertias(spec: mujoco.MjSpec, path: Path, notes: list[str]) -> None:
-    """Description packages often ship link inertias that break the triangle inequality (A + B ≥ C), which
-    MuJoCo refuses unless `balanceinertia` is on. Compile once with it and write the balanced values back
-    into the bodies, so the saved task model compiles as it is."""
+def compile_balanced(spec: mujoco.MjSpec, path: Path, notes: list[str]) -> mujoco.MjModel:
+    """Compile the user's model. Description packages often ship link inertias that break the triangle
+    inequality (A + B ≥ C), which MuJoCo refuses unless `balanceinertia` is on: then compile with it and write
+    the balanced values back into the bodies, so the saved task model compiles as it is."""
     try:
-        spec.compile()
-        return
-    except ValueError as e:
+        return spec.compile()
+    except Exception as e:  # as compile_spec: mujoco's message, naming the file
         if "balanceinertia" not in str(e):
-            return  # the caller's compile reports it
+            raise ValueError(f"cannot compile {path}: {e}") from e
     spec.compiler.balanceinertia = True
     model = compile_spec(spec, path)
     changed = []
@@ -85,6 +84,7 @@ def balance_inertias(spec: mujoco.MjSpec, path: Path, notes: list[str]) -> None:
         f"inertia: {len(changed)} link(s) broke A + B >= C and were balanced by MuJoCo's balanceinertia "
         f"({', '.join(changed[:4])}{', …' if len(changed) > 4 else ''})"
     )
+    return model
 
 
 def name_everything(spec: mujoco.MjSpec) -> None:

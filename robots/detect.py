@@ -32,7 +32,7 @@ import numpy as np
 from .build import (
     absolute_asset_dirs,
     add_task_parts,
-    balance_inertias,
+    compile_balanced,
     compile_spec,
     float_the_root,
     floor_name,
@@ -107,8 +107,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     if is_urdf:
         float_the_root(spec, notes)
     name_everything(spec)
-    balance_inertias(spec, path, notes)
-    model = compile_spec(spec, path)
+    model = compile_balanced(spec, path, notes)
     free = np.flatnonzero(model.jnt_type == int(mujoco.mjtJoint.mjJNT_FREE))
     if free.size == 0:
         raise NotLegged(f"{path}: not a legged robot: no free joint (a floating base) in the model")
