@@ -253,9 +253,10 @@ def lift_dirs(
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"leglab_foot_{i}")
         qa = np.array([model.jnt_qposadr[j] for j in leg])
         va = np.array([model.jnt_dofadr[j] for j in leg])
-        lo = np.where(model.jnt_limited[leg], model.jnt_range[leg, 0], -np.inf)
-        hi = np.where(model.jnt_limited[leg], model.jnt_range[leg, 1], np.inf)
-        mid = np.where(np.isfinite(lo + hi), (lo + hi) / 2, home[qa])
+        limited = model.jnt_limited[leg].astype(bool)
+        lo = np.where(limited, model.jnt_range[leg, 0], -np.inf)
+        hi = np.where(limited, model.jnt_range[leg, 1], np.inf)
+        mid = np.where(limited, model.jnt_range[leg].mean(axis=1), home[qa])
 
         def foot(q: np.ndarray, qa=qa, site=site) -> tuple[np.ndarray, np.ndarray]:
             d.qpos[:] = home

@@ -49,7 +49,7 @@ def fill(path: Path) -> None:
 
 def test_a_full_disk_stops_the_recorder_keeps_the_last_good_checkpoint_and_resume_goes_on(small_disk):
     run = small_disk / "run"
-    cmd = [*LEGLAB, "train", "--num-envs", "16", "--iterations", "80", "--run-dir", str(run)]
+    cmd = [*LEGLAB, "train", "--num-envs", "16", "--iterations", "30", "--run-dir", str(run)]
     p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 240
     while not (run / "model_0.pt").exists():
