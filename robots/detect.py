@@ -8,10 +8,12 @@ What is found, and how (`leglab robots inspect PATH` prints it, with the reasons
   (a waist): those, and every joint on no chain (arms, a head), are held at their default pose by PD springs;
 - the leg order: front to back, then left to right in the trunk frame (FL, FR, RL, RR for a quadruped);
 - the default pose: a keyframe named like home/stand/default, else the model's reference pose clipped into
-  the joint ranges; its standing height from settling the robot on the ground under PD for 1.5 s;
+  the joint ranges and moved 0.35 rad off a limit that a foot's lift runs into; its standing height from settling the robot on the ground under PD for 1.5 s;
 - the gains: position actuators keep theirs; motor actuators and joints with no actuator get PD position
-  actuators with kp = min(τ / 0.5 rad, the static leg load / 0.2 rad) and kd = kp / 30, where τ is the
-  actuator's or the joint's own torque limit, else 4 × the static leg load (m g L / legs);
+  actuators with kp = min(τ / 0.5 rad, max(the static leg load / 0.2 rad, I · 30² rad²/s²)) and
+  kd = max(kp / 30, √(kp I)), where τ is the actuator's or the joint's own torque limit, else 4 × the static
+  leg load (m g L / legs), and I the joint's own inertia, armature included (a bandwidth of 30 rad/s, damping
+  ratio ≥ 0.5);
 - the lift: per leg, the joint motion that raises the foot straight up (the pseudo-inverse of the foot's
   Jacobian), scaled so the first joint that moves much (a thigh) moves by ±1: the feedforward's swing shape on any leg.
 Then, through MjSpec: the built-ins' 5 ms step with implicitfast (`build.retime`: the policy then runs at 50
@@ -50,6 +52,14 @@ HOME_NAMES = ("home", "stand", "default", "init", "standing", "ready")
 """keyframe names (case-insensitive, as prefixes) taken as the default pose"""
 _FOOT_BAND = 0.25
 """a leaf is a foot if its lowest point is within this fraction of the trunk's height of the lowest point"""
+LIFT_ROOM = 0.35
+"""the least room a lifting joint's default pose keeps before the limit its lift runs into [rad] (the
+default swing amplitude, ActionCfg.amplitude)"""
+MIN_PD_BANDWIDTH = 30.0
+"""a derived PD gain's least natural frequency √(kp / I) [rad/s]; the Go1, A1 and Aliengo files get 36-92
+from the static-load rule already, the Ant 2.5 (its joints then barely follow a 2 Hz gait)"""
+MIN_PD_DAMPING = 0.5
+"""a derived kd's least damping ratio kd / (2 √(kp I))"""
 _SIDE = {2: ("L", "R"), 4: ("FL", "FR", "RL", "RR"), 6: ("FL", "FR", "ML", "MR", "RL", "RR")}
 
 
@@ -141,10 +151,10 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     mass = float(model.body_subtreemass[trunk])
     reach = float(np.mean([np.linalg.norm(data.xpos[f] - data.xpos[trunk]) for f in feet]))
     static = mass * 9.81 * reach / len(feet)
-    kp, kd, tau = _gains(model, joints, static, o, notes)
     pose = np.array(
         [o.default_pose.get(n, qpos[model.jnt_qposadr[j]]) for n, j in zip(jname, joints, strict=True)]
     )
+    kp, kd, tau = _gains(model, joints, static, _joint_inertia(model, qpos, joints), o, notes)
     held_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in held]
     held_kp = float(np.median(kp)) if len(kp) else 1.0
 
@@ -163,6 +173,18 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
         return lift_dirs(task, home, feet, legs, joints) + [0.0] * len(controlled)
 
     dirs = lifts()
+    if not o.default_pose and not from_key:
+        roomy, moved = _room_to_lift(model, joints, pose, dirs)
+        if moved:
+            pose = roomy
+            home[qadr] = pose
+            key.qpos, key.ctrl = home.tolist(), pose.tolist()
+            task = compile_spec(spec, path)
+            dirs = lifts()
+            notes.append(
+                f"default pose: moved off a joint limit that left the foot no room to lift ({LIFT_ROOM} rad "
+                "along the lift): " + ", ".join(jname[i] for i in moved)
+            )
     height, upright = settle(task, home, pose, settle_s)
     chosen = home_note
     if not upright and not o.default_pose and not from_key:
@@ -375,9 +397,42 @@ def _default_qpos(model) -> tuple[np.ndarray, str, bool]:
     )
 
 
-def _gains(model, joints: list[int], static: float, o: Overrides, notes: list[str]):
+def _room_to_lift(
+    model, joints: list[int], pose: np.ndarray, dirs: list[float]
+) -> tuple[np.ndarray, list[int]]:
+    """`pose` with each lifting joint moved at least LIFT_ROOM·|lift| from the limit its lift runs into (not
+    past the range's middle), and which joints moved. A reference pose clipped into the ranges can sit on that
+    limit (the MuJoCo Ant's ankles at 30°), and the swing's lift then only presses on it."""
+    out, moved = pose.copy(), []
+    for i, (j, lift) in enumerate(zip(joints, dirs, strict=True)):
+        if not model.jnt_limited[j] or abs(lift) < 0.3:
+            continue
+        lo, hi = model.jnt_range[j]
+        need = min(LIFT_ROOM * abs(lift), (hi - lo) / 2)
+        if lift > 0 and hi - pose[i] < need - 1e-9:
+            out[i] = hi - need
+        elif lift < 0 and pose[i] - lo < need - 1e-9:
+            out[i] = lo + need
+        else:
+            continue
+        moved.append(i)
+    return out, moved
+
+
+def _joint_inertia(model, qpos: np.ndarray, joints: list[int]) -> np.ndarray:
+    """Each joint's own inertia at `qpos` [kg·m²]: its diagonal of the mass matrix, armature included."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = qpos
+    mujoco.mj_forward(model, d)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, d, full)
+    return np.diag(full)[model.jnt_dofadr[joints]]
+
+
+def _gains(model, joints: list[int], static: float, inertia: np.ndarray, o: Overrides, notes: list[str]):
     kp, kd, tau, why = [], [], [], set()
-    for j in joints:
+    raised = []
+    for j, inert in zip(joints, inertia, strict=True):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
         acts = [
             a
@@ -412,12 +467,22 @@ def _gains(model, joints: list[int], static: float, o: Overrides, notes: list[st
             t = 4.0 * static
             why.add(f"no torque limit in the model: 4 × the static leg load = {t:.1f} N·m")
         if p is None:
-            p = min(t / 0.5, static / 0.2)
-            d = p / 30.0
+            # the static-load rule alone leaves a light robot with heavy rotors (the MuJoCo Ant's armature
+            # is 1 kg·m² on a 0.9 kg body) a PD loop far slower than its gait: give each joint a bandwidth
+            p = min(t / 0.5, max(static / 0.2, inert * MIN_PD_BANDWIDTH**2))
+            d = max(p / 30.0, 2.0 * MIN_PD_DAMPING * np.sqrt(p * inert))
+            if p > static / 0.2 or d > p / 30.0:
+                raised.append(name)
         kp.append(float(o.kp.get(name, p)))
         kd.append(float(o.kd.get(name, d)))
         tau.append(float(o.torque_limits.get(name, t)))
     notes.extend(f"gains: {w}" for w in sorted(why))
+    if raised:
+        notes.append(
+            f"gains: raised against the joints' own inertia (armature included), for a PD bandwidth of "
+            f"{MIN_PD_BANDWIDTH:.0f} rad/s within the torque limit and damping ratio ≥ {MIN_PD_DAMPING}: "
+            + ", ".join(raised)
+        )
     return kp, kd, tau
 
 

@@ -134,3 +134,48 @@ ONE_LEG = """
   <body><joint axis="0 1 0"/><geom type="capsule" fromto="0 0 0 0 0 -0.25" size="0.01"/></body>
 </body></worldbody></mujoco>
 """
+
+# An insect-like toy in the MuJoCo Ant's manner: a light ball on four diagonal legs whose hips only turn
+# about the vertical, with ankles that can only lift from the reference pose their range clips to (the
+# pose sits on the limit the lift runs into), heavy rotors (armature 1) and torque motors.
+_ANT_LEG = """
+      <body pos="0 0 0">
+        <geom type="capsule" fromto="0 0 0 {x} {y} 0" size="0.06"/>
+        <body pos="{x} {y} 0">
+          <joint name="n{k}" axis="0 0 1" range="-0.52 0.52"/>
+          <geom type="capsule" fromto="0 0 0 {x} {y} 0" size="0.06"/>
+          <body pos="{x} {y} 0">
+            <joint name="m{k}" axis="{ax} {ay} 0" range="{lo} {hi}"/>
+            <geom type="capsule" fromto="0 0 0 {fx} {fy} 0" size="0.06"/>
+          </body>
+        </body>
+      </body>"""
+
+
+def ant() -> str:
+    legs, acts = [], []
+    for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        lo, hi = (0.52, 1.22) if k % 2 == 0 else (-1.22, -0.52)
+        ax, ay = (-sy, sx) if k % 2 == 0 else (sy, -sx)
+        legs.append(
+            _ANT_LEG.format(k=k, x=0.2 * sx, y=0.2 * sy, fx=0.4 * sx, fy=0.4 * sy, ax=ax, ay=ay, lo=lo, hi=hi)
+        )
+        acts += [
+            f'<motor joint="n{k}" gear="150" ctrlrange="-1 1"/>',
+            f'<motor joint="m{k}" gear="150" ctrlrange="-1 1"/>',
+        ]
+    return f"""
+<mujoco model="insect">
+  <compiler angle="radian"/>
+  <default><joint armature="1" damping="1" limited="true"/><geom density="5.0"/></default>
+  <worldbody>
+    <geom name="ground" type="plane" size="0 0 0.05"/>
+    <body name="t" pos="0 0 0.75">
+      <freejoint/>
+      <geom type="sphere" size="0.25"/>
+      {"".join(legs)}
+    </body>
+  </worldbody>
+  <actuator>{"".join(acts)}</actuator>
+</mujoco>
+"""

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 import torch
-from robot_fixtures import NOT_LEGGED, ONE_LEG, toy, urdf
+from robot_fixtures import NOT_LEGGED, ONE_LEG, ant, toy, urdf
 
 from leglab.app.cli import main
 from leglab.core.config import EnvCfg
@@ -93,6 +93,44 @@ def test_motor_actuators_become_pd_with_gains_from_mass_and_torque(tmp_path):
     assert any("motor actuators: replaced" in n for n in det.notes)
     low, up = stands(str(path))
     assert low > 0.85 and up > 0.98
+
+
+def test_a_light_robot_on_heavy_rotors_gets_gains_its_joints_follow_and_a_pose_its_feet_can_lift_from(
+    tmp_path,
+):
+    # the MuJoCo Ant's case: 0.6 kg on joints of armature 1, and ankles whose clipped reference pose sits on
+    # the limit the lift runs into. Before: kp 6 (a 2.5 rad/s loop) and ankles on the limit, feet never up
+    path = write(tmp_path, "insect.xml", ant())
+    det = detect(path)
+    r = det.robot
+    model = r.load_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    inertia = np.diag(full)[r.joint_addresses(model)[1]]
+    kp, kd, tau = (np.array(v) for v in (r.kp, r.kd, r.torque_limits))
+    assert np.all((np.sqrt(kp / inertia) >= 30 - 1e-6) | np.isclose(kp, tau / 0.5)), kp
+    assert np.all(kd / (2 * np.sqrt(kp * inertia)) >= 0.5 - 1e-6), kd
+    assert any("raised against the joints' own inertia" in n for n in det.notes)
+    ankles = np.array([n.startswith("m") for n in r.joint_names])
+    lo, hi = model.jnt_range[r.joint_ids(model)][ankles].T
+    pose, lift = np.array(r.default_pose)[ankles], np.array(r.joint_dirs)[ankles]
+    room = np.where(lift > 0, hi - pose, pose - lo)
+    assert np.allclose(room, 0.35, atol=1e-6), room
+    assert any("moved off a joint limit" in n for n in det.notes)
+    # and so the trot's swing lifts the feet: a scheduled swing foot is off the ground
+    env = VelocityEnv(EnvCfg(robot=str(path), gait="trot", num_envs=4, seed=1))
+    env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0}, "trot")
+    env.reset_now(np.arange(4))
+    air = []
+    for t in range(150):
+        env.step(torch.zeros(4, env.num_actions))
+        swing = ~env.desired_contacts
+        if t > 25 and swing.any():
+            air.append((~env.contacts & swing).sum() / swing.sum())
+    assert np.mean(air) > 0.8, np.mean(air)  # 0.42 with the old gains, 0.0 with the ankles on their limit
 
 
 def test_joints_with_no_actuator_get_pd_with_a_stated_torque_limit(tmp_path):
