@@ -35,7 +35,8 @@ class PPOCfg:
     clip_param: float = 0.2
     max_grad_norm: float = 1.0
     anneal_from: float = 0.5
-    """fraction of the budget after which the action noise is annealed (1.0 turns it off)"""
+    """fraction of the budget after which the action noise is annealed (1.0 turns it off); an --env-steps
+    budget is the run's whole (a resumed run anneals on from its steps), --minutes and --iterations this call's"""
     final_std: float = 0.1
     """action noise std at the end of the budget; a policy trained under less noise acts as it was trained
     when evaluated deterministically (measured: with the noise left at 0.45, the mean action ran 0.3 m/s fast)"""

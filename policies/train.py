@@ -316,6 +316,10 @@ class Trainer:
         done_it = it - self.start_it + 1
         if self.budget_s is not None:
             frac = min(elapsed / self.budget_s, 1.0)
+        elif self.budget_steps is not None:
+            # a budget in env steps is the run's own: an interrupted run resumed to it anneals on from where
+            # it stopped, not from the start of this call (which lifted the noise cap again)
+            frac = min(self.steps_done(it + 1) / self.budget_steps, 1.0)
         else:
             frac = done_it / self.budget_it
         dist = self.runner.alg.actor.distribution
@@ -369,6 +373,7 @@ class Trainer:
         if iterations is not None and iterations <= 0:
             raise ValueError(f"the training budget in iterations must be positive, got {iterations}")
         self.budget_s = minutes * 60 if minutes is not None else None
+        self.budget_steps = env_steps if minutes is None else None
         self.budget_it = iterations if iterations is not None else 10**9
         self.start_it = self.runner.current_learning_iteration
         self.total_steps = 0

@@ -135,6 +135,25 @@ def test_env_steps_stop_at_the_first_iteration_boundary_past_them_and_resume_cou
     assert sorted(p.name for p in d.glob("model_*.pt")) == ckpts
 
 
+def test_a_run_resumed_to_its_env_step_budget_anneals_the_action_noise_on_from_where_it_stopped(tmp_path):
+    from leglab.core.config import EnvCfg
+    from leglab.policies.ppo_cfg import PPOCfg
+    from leglab.policies.train import Trainer
+
+    run, per_it = tmp_path / "r", 24 * 16
+    Trainer(EnvCfg(num_envs=16), PPOCfg(), run, quiet=True).run(iterations=4)  # stopped at half its budget
+    again = Trainer(EnvCfg(num_envs=16), PPOCfg(), run, resume=True, quiet=True)
+    caps = []
+    again.listeners.append(
+        lambda s: caps.append((s.fraction_done, again.runner.alg.actor.distribution.std_range[1]))
+    )
+    again.run(env_steps=8 * per_it)
+    # the budget is the run's: 5/8 .. 8/8 of it, not 1/4 .. 4/4 of this call (the cap lifted to 1e6 again)
+    assert [f for f, _ in caps] == [5 / 8, 6 / 8, 7 / 8, 1.0]
+    assert [c for _, c in caps] == pytest.approx([PPOCfg().max_std(f) for f, _ in caps])
+    assert caps[0][1] < PPOCfg().init_std
+
+
 def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny_run):
     r = run(
         "eval",
