@@ -8,7 +8,8 @@ What is found, and how (`leglab robots inspect PATH` prints it, with the reasons
   (a waist): those, and every joint on no chain (arms, a head), are held at their default pose by PD springs;
 - the leg order: front to back, then left to right in the trunk frame (FL, FR, RL, RR for a quadruped);
 - the default pose: a keyframe named like home/stand/default, else the model's reference pose clipped into
-  the joint ranges and moved 0.35 rad off a limit that a foot's lift runs into; its standing height from settling the robot on the ground under PD for 1.5 s;
+  the joint ranges and moved 0.35 rad off a limit that a foot's lift runs into; its standing height from
+  settling the robot on the ground under PD for 1.5 s;
 - the gains: position actuators keep theirs; motor actuators and joints with no actuator get PD position
   actuators with kp = min(τ / 0.5 rad, max(the static leg load / 0.2 rad, I · 30² rad²/s²)) and
   kd = max(kp / 30, √(kp I)), where τ is the actuator's or the joint's own torque limit, else 4 × the static
