@@ -314,14 +314,18 @@ class Trainer:
         self.total_steps += n
         elapsed = time.perf_counter() - self.t0
         done_it = it - self.start_it + 1
+        # this call's progress times the wall clock; the run's (below) anneals the noise
+        call_frac = (
+            min(elapsed / self.budget_s, 1.0) if self.budget_s is not None else done_it / self.budget_it
+        )
         if self.budget_s is not None:
-            frac = min(elapsed / self.budget_s, 1.0)
+            frac = call_frac
         elif self.budget_steps is not None:
             # a budget in env steps is the run's own: an interrupted run resumed to it anneals on from where
             # it stopped, not from the start of this call (which lifted the noise cap again)
             frac = min(self.steps_done(it + 1) / self.budget_steps, 1.0)
         else:
-            frac = done_it / self.budget_it
+            frac = call_frac
         dist = self.runner.alg.actor.distribution
         if dist is not None and hasattr(dist, "std_range"):
             dist.std_range[1] = self.ppo.max_std(frac)
@@ -341,7 +345,7 @@ class Trainer:
         if self.curriculum is not None and self.curriculum.update(self.steps_done(it + 1)) and not self.quiet:
             print(f"\ncurriculum: stage {self.curriculum.cfg.stages[self.curriculum.stage].name}", flush=True)
         if not self.quiet:
-            left = (elapsed / max(frac, 1e-9)) - elapsed
+            left = (elapsed / max(call_frac, 1e-9)) - elapsed
             line = (
                 f"it {it:5d} | reward {rew:7.2f} | ep len {length:6.1f} | {stats.steps_per_s / 1e3:5.1f}k steps/s"
                 f" | {int(left // 60)}:{int(left % 60):02d} left | {100 * frac:3.0f}%"
