@@ -318,14 +318,11 @@ class Trainer:
         call_frac = (
             min(elapsed / self.budget_s, 1.0) if self.budget_s is not None else done_it / self.budget_it
         )
-        if self.budget_s is not None:
-            frac = call_frac
-        elif self.budget_steps is not None:
+        frac = call_frac
+        if self.budget_steps is not None:  # None under a --minutes budget
             # a budget in env steps is the run's own: an interrupted run resumed to it anneals on from where
             # it stopped, not from the start of this call (which lifted the noise cap again)
             frac = min(self.steps_done(it + 1) / self.budget_steps, 1.0)
-        else:
-            frac = call_frac
         dist = self.runner.alg.actor.distribution
         if dist is not None and hasattr(dist, "std_range"):
             dist.std_range[1] = self.ppo.max_std(frac)
