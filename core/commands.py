@@ -136,6 +136,8 @@ class VelocityCommand:
             self.steering[ids] = ~standing
         if gait:
             self.change_gait(ids)
+            if c.gaits and c.gait_change_share < 1.0:  # drawn only then, so the draws' order stays as it was
+                self.gait_timer[ids[r.random(k) >= c.gait_change_share]] = np.inf
         self.timer[ids] = 0.0
 
     def steer(self, yaw: np.ndarray) -> None:

@@ -51,6 +51,9 @@ class CommandCfg:
     gait_change_s: tuple[float, float] = (2.0, 8.0)
     """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
     a change moves the legs to the new gait over one cycle (core.gaits.GaitBlend)"""
+    gait_change_share: float = 1.0
+    """fraction of episodes whose gait changes within them (drawn per world at each reset); the rest keep
+    the gait they drew for the whole episode (gait-conditioned runs only)"""
 
 
 @dataclass

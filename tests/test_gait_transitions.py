@@ -82,6 +82,27 @@ def test_a_reset_takes_its_gait_at_once_and_training_changes_gaits_within_episod
     assert np.all(np.isinf(env.command.gait_timer) | (env.command.gait_timer <= 1.0))
 
 
+@pytest.mark.parametrize("share", [0.0, 0.25])
+def test_only_the_share_of_episodes_drawn_to_change_gaits_changes_them(share):
+    cfg = EnvCfg(num_envs=400, gait="trot", episode_s=60.0)
+    cfg.commands.gaits = ("trot", "pace", "bound")
+    cfg.commands.gait_change_s = (0.2, 0.4)
+    cfg.commands.gait_change_share = share
+    env = VelocityEnv(cfg)
+    first = env.command.gait_idx.copy()
+    zero = torch.zeros(400, env.num_actions)
+    ever, fell = np.zeros(400, bool), np.zeros(400, bool)
+    for _ in range(30):  # 0.6 s: each world drawn to change has drawn a new gait at least once
+        env.step(zero)
+        ever |= env.command.gait_idx != first
+        fell |= env.terminated  # a world that fell drew a fresh episode, gait and all
+    ever &= ~fell
+    # a world drawn to change redraws 1-3 times here, each redraw another gait two times in three
+    assert share / 2 < ever.mean() <= share + 0.06 if share else not ever.any(), ever.mean()
+    keeps = np.isinf(env.command.gait_timer)
+    assert abs(keeps.mean() - (1 - share)) < 0.08 if share else keeps.all()
+
+
 def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_first_stage(tmp_path):
     from leglab.policies.ppo_cfg import PPOCfg
     from leglab.policies.train import Trainer
