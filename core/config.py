@@ -47,10 +47,11 @@ class CommandCfg:
     changes_from_steps: int = 8_000_000
     """a gait-conditioned run keeps each world's gait and command for its whole episode (drawn at a reset)
     until the run holds this many env steps; the gait changes and command resamples within episodes start
-    after. With them from the start, no multi-gait run here learned to walk (reports/gaits/NOTES.md)"""
+    after. With them from the start, no multi-gait run here learned to walk; from 8 M on, they cost the
+    gaits' contact match, and later or fewer changes cost switch survival (reports/gaits/NOTES.md)"""
     gait_change_s: tuple[float, float] = (2.0, 8.0)
     """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
-    a change moves the legs to the new gait over one cycle (core.gaits.GaitBlend)"""
+    a change moves the legs to the new gait over `ActionCfg.gait_change_cycles` (core.gaits.GaitBlend)"""
     gait_change_share: float = 1.0
     """fraction of episodes whose gait changes within them (drawn per world at each reset); the rest keep
     the gait they drew for the whole episode (gait-conditioned runs only)"""
@@ -82,6 +83,9 @@ class ActionCfg:
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (off by default: reports/gaits/NOTES.md)"""
+    gait_change_cycles: float = 1.0
+    """how long a gait change takes, in cycles of the new gait (core.gaits.GaitBlend). Policies trained with
+    few or no changes within episodes survived switches far better at 0.5 (reports/gaits/NOTES.md)"""
 
     def period_for(self, gait: str) -> float:
         """The nominal period [s] of `gait`; the period command scales it."""

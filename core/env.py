@@ -92,8 +92,10 @@ class VelocityEnv(VecEnv):
 
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)
-        self.blend = gaits.GaitBlend(self.gait_offsets, self.gait_duty, self.command.gait_idx)
-        """each world's offsets and duty, moving to a new gait over a cycle when its gait changes"""
+        self.blend = gaits.GaitBlend(
+            self.gait_offsets, self.gait_duty, self.command.gait_idx, self.cfg.action.gait_change_cycles
+        )
+        """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
         self.feedback = np.zeros((n, nj), np.float32)
         self.last_feedback = np.zeros((n, nj), np.float32)

@@ -156,7 +156,7 @@ def lift_to_joints(
 
 
 class GaitBlend:
-    """Each world's current phase offsets, duty and swing gain, moving to a newly commanded gait over a cycle.
+    """Each world's current phase offsets, duty and swing gain, moving to a newly commanded gait over `cycles`.
 
     A gait change that jumped the offsets at once would put a leg in mid-swing onto a stance schedule (the
     gait-conditioned policy then learned to stand: reports/gaits/NOTES.md). Instead each leg's offset moves

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from leglab.core import gaits
-from leglab.core.config import EnvCfg
+from leglab.core.config import ActionCfg, EnvCfg
 from leglab.core.env import VelocityEnv
 
 NAMES = gaits.GAIT_NAMES
@@ -37,7 +37,8 @@ def test_no_leg_jumps_across_any_gait_change(a):
     for b in NAMES:
         if b == a:
             continue
-        before, across, after = _largest_steps(a, b, cycles=1.0)
+        before, across, after = _largest_steps(a, b, cycles=ActionCfg().gait_change_cycles)
+        # one cycle: 1.13 × at worst (step → pace); half a cycle (`gait_change_cycles` 0.5): 1.25 ×
         assert across <= 1.2 * max(before, after), (a, b, before, across, after)
         # the same change made at once would jump a leg from stance to full lift
         _, abrupt, _ = _largest_steps(a, b, cycles=1e-6)
