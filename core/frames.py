@@ -187,8 +187,10 @@ class FrameStream:
             if s.rate is not None:
                 if now < s.due:
                     continue
-                # keep the average rate when steps arrive at a period that does not divide the frame period
-                s.due = max(s.due + 1.0 / s.rate, now - 0.5 / s.rate)
+                # keep the average rate when steps arrive at a period that does not divide the frame period;
+                # the first frame anchors the schedule, so a sink never starts with a catch-up burst
+                period = 1.0 / s.rate
+                s.due = now + period if s.due == 0.0 else max(s.due + period, now - 0.5 * period)
             if frame is None:
                 frame = frame_from_env(
                     env,
