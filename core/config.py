@@ -216,6 +216,10 @@ class EnvCfg:
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
         if not self.action.period > 0 or bad:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
+        if not self.action.gait_change_cycles > 0:
+            raise ValueError(f"gait_change_cycles must be positive, got {self.action.gait_change_cycles}")
+        if not 0.0 <= self.commands.gait_change_share <= 1.0:
+            raise ValueError(f"gait_change_share must be in [0, 1], got {self.commands.gait_change_share}")
         check_terrain(self.terrain, self.terrain_level)
         if self.terrain_level is not None and not 0 <= self.terrain_level < self.grid.rows:
             raise ValueError(f"terrain_level must be in 0..{self.grid.rows - 1}, got {self.terrain_level}")

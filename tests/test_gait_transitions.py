@@ -104,6 +104,21 @@ def test_only_the_share_of_episodes_drawn_to_change_gaits_changes_them(share):
     assert abs(keeps.mean() - (1 - share)) < 0.08 if share else keeps.all()
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("gait_change_cycles", 0.0, "gait_change_cycles must be positive"),
+        ("gait_change_share", 1.5, r"gait_change_share must be in \[0, 1\]"),
+        ("gait_change_share", float("nan"), r"gait_change_share must be in \[0, 1\]"),
+    ],
+)
+def test_a_gait_change_setting_out_of_range_is_a_one_line_error(field, value, message):
+    cfg = EnvCfg(num_envs=2)
+    setattr(cfg.action if field == "gait_change_cycles" else cfg.commands, field, value)
+    with pytest.raises(ValueError, match=message):
+        cfg.validate()
+
+
 def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_first_stage(tmp_path):
     from leglab.policies.ppo_cfg import PPOCfg
     from leglab.policies.train import Trainer
