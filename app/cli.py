@@ -469,6 +469,9 @@ class Serve(Task):
     token: str | None = None
     """pages must type this into their `token` field to change anything (generated when --host is not
     loopback)"""
+    stream_cpu: float = 0.1
+    """share of this machine's CPU (all cores) the pages' stream may use; beyond it the frame rate falls
+    (to 8 Hz at worst) so that pages do not slow training; 1 = no bound"""
 
     def __call__(self) -> None:
         from .lab.access import Access
@@ -476,6 +479,10 @@ class Serve(Task):
 
         if self.shown <= 0:
             raise ValueError(f"--shown must be positive, got {self.shown}")
+        if not 0.0 < self.stream_cpu <= 1.0:
+            raise ValueError(
+                f"--stream-cpu is a share of the machine's CPU, in (0, 1]; got {self.stream_cpu}"
+            )
         cfg = self.env_cfg()
         serve(
             cfg,
@@ -490,6 +497,7 @@ class Serve(Task):
             self.record_max_gb,
             Access.for_host(self.host, self.view_only, self.token),
             self.ppo_cfg(),
+            self.stream_cpu,
         )
 
 

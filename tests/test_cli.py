@@ -88,6 +88,8 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["train", "--terrain", "stairs_up", "--level", "10"], "terrain_level must be in 0..9"),
         (["eval", "--run-dir", "runs/none", "--terrain", "lava", "--level", "2"], "valid terrains"),
         (["report", "terrain", "--env-steps", "0"], "--env-steps must be positive"),
+        (["serve", "--stream-cpu", "0"], "--stream-cpu is a share of the machine's CPU, in (0, 1]"),
+        (["serve", "--stream-cpu", "1.5"], "--stream-cpu is a share of the machine's CPU, in (0, 1]"),
         (
             ["train", "--env-steps", "100", "--iterations", "2"],
             "give one of --minutes, --iterations or --env-steps",

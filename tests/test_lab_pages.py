@@ -143,3 +143,35 @@ def test_a_page_s_camera_follows_its_world_at_the_lab_s_offset(browser):
         )
         offset = np.asarray(st.client.camera.position) - np.asarray(st.client.camera.look_at)
         assert np.allclose(offset, [-1.0, -1.4, 0.7], atol=0.2), offset
+
+
+def test_eight_pages_over_a_tight_cpu_budget_get_fewer_frames_and_training_keeps_going(tmp_path):
+    """The stream measures its own CPU (our thread and viser's loop): eight pages on a budget far below what
+    they cost bring the rate to its floor, every page still gets frames, and with no budget they get them faster."""
+    from leglab.app.lab.viewer import MIN_RATE
+
+    lab, _ = small_lab(str(tmp_path), envs=16)
+    lab.start()
+    try:
+        fps = {}
+        for share in (1e-4, 1.0):
+            viewer = Viewer(lab, port=free_port(), cpu_share=share)
+            viewer.start()
+            pages = [PageClient(viewer.url) for _ in range(8)]
+            try:
+                wait_until(lambda v=viewer: len(v.clients) == 8, 60, "eight pages registered")
+                time.sleep(5.0)  # the rate settles within a few of its one-second windows
+                counts, f0, t0 = [p.frames for p in pages], viewer.frames_shown, time.perf_counter()
+                time.sleep(4.0)
+                fps[share] = (viewer.frames_shown - f0) / (time.perf_counter() - t0)
+                assert all(p.frames > c for p, c in zip(pages, counts, strict=True))
+                assert viewer.cpu_used > 0.0 and viewer.errors == 0, viewer.last_error
+            finally:
+                for page in pages:
+                    page.close()
+                viewer.stop()
+        assert MIN_RATE * 0.5 < fps[1e-4] < MIN_RATE * 1.6, fps
+        assert fps[1.0] > 1.5 * fps[1e-4], fps  # unbounded, the same pages get frames faster
+        assert lab.thread.is_alive()
+    finally:
+        lab.shutdown()

@@ -150,3 +150,24 @@ def test_chromium_flags_name_the_renderer_and_refuse_an_unknown_one():
     assert NO_MSAA in chromium_flags("swiftshader", msaa=False)
     with pytest.raises(ValueError, match="llvmpipe, swiftshader"):
         chromium_flags("vulkan")
+
+
+def test_the_stream_rate_falls_to_what_its_cpu_budget_affords_and_comes_back(viewer):
+    """Frames that cost more than the budget lower the rate to budget ÷ cost (never below MIN_RATE), with a
+    fixed per-second cost (the 5 Hz panels) taken into account; cheap frames bring the full rate back."""
+    from leglab.app.lab.viewer import MIN_RATE
+
+    viewer.cpu_budget = 0.2  # cores
+    per_frame, panels = 0.012, 0.05  # [s of CPU]: 0.012 × r + 0.05 = 0.2 at r = 12.5 Hz
+    for _ in range(30):
+        r = viewer.rate_now
+        viewer._fit_rate(frames=round(r), cpu=per_frame * round(r) + panels, wall=1.0)
+    assert 11.5 < viewer.rate_now < 13.5
+    for _ in range(30):  # pages that cost ten times more: the floor holds
+        viewer._fit_rate(frames=round(viewer.rate_now), cpu=1.0, wall=1.0)
+    assert viewer.rate_now == pytest.approx(MIN_RATE, rel=1e-3)
+    for _ in range(30):  # the pages left
+        viewer._fit_rate(frames=round(viewer.rate_now), cpu=0.001 * viewer.rate_now, wall=1.0)
+    assert viewer.rate_now == pytest.approx(viewer.rate, rel=1e-3)
+    viewer._fit_rate(frames=0, cpu=0.0, wall=1.0)  # a paused stream changes nothing
+    assert viewer.rate_now == pytest.approx(viewer.rate, rel=1e-3)

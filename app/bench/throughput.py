@@ -271,18 +271,22 @@ def run_bench(
     if viewer:
         res["viewer_train_sps"], info = viewer_train_sps(cfg, iterations)
         res["viewer_ratio"] = res["viewer_train_sps"] / train
+        res["viewer_ratio_alternating"] = res["viewer_train_sps"] / info["viewer_alone_sps"]
         res.update(info)
         if clients > 1:
             sps, info = viewer_train_sps(cfg, iterations, clients=clients)
             res[f"viewer{clients}_train_sps"] = sps
             res[f"viewer{clients}_ratio"] = sps / train
+            res[f"viewer{clients}_ratio_alternating"] = sps / info["viewer_alone_sps"]
             res |= {f"viewer{clients}_{k.removeprefix('viewer_')}": v for k, v in info.items()}
             res["clients"] = clients
     return res
 
 
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1) -> tuple[float, dict]:
-    """train_sps with the browser lab streaming `shown` worlds at 30 Hz to `clients` headless pages.
+    """train_sps with the browser lab streaming `shown` worlds to `clients` headless pages, and beside it
+    (`viewer_alone_sps`) the same lab's training with its stream paused, the two alternating an iteration at
+    a time: this machine's speed drifted by 15-25 % between the bench's stages, more than the stream costs.
 
     The pages run in their own process, as a browser's tabs would (reading eight pages' messages in the
     lab's process would bill the lab for the pages' work), and each picks its own world, so each gets its
@@ -292,6 +296,8 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     from ..lab.viewer import Viewer, free_port
 
     ctx = multiprocessing.get_context("spawn")
+    per_it = None
+    timed = {True: [0.0, 0], False: [0.0, 0]}  # streaming: [seconds, iterations]
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
@@ -306,27 +312,41 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
                 raise RuntimeError("the headless pages never connected")
             time.sleep(1.0)
             lab.trainer.quiet = True
-            lab.trainer.run(iterations=1)
-            f0, t0 = viewer.frames_shown, time.perf_counter()
+            lab.trainer.run(iterations=1)  # and the stream's rate settles to its budget meanwhile
             go.set()
-            lab.trainer.run(iterations=iterations)
-            dt = time.perf_counter() - t0
-            fps = (viewer.frames_shown - f0) / dt
+            frames = cores = wall = 0.0
+            for i in range(2 * iterations):
+                on = i % 2 == 1
+                viewer.streaming.set() if on else viewer.streaming.clear()
+                f0, t0 = viewer.frames_shown, time.perf_counter()
+                lab.trainer.run(iterations=1)
+                dt = time.perf_counter() - t0
+                timed[on][0] += dt
+                timed[on][1] += 1
+                if on:
+                    frames += viewer.frames_shown - f0
+                    cores += viewer.cpu_used * dt
+                    wall += dt
             registered = len(viewer.clients)
+            per_it = lab.trainer.ppo.num_steps_per_env * cfg.num_envs
         finally:
+            viewer.streaming.set()
             go.set()
             stop.set()
             pages.join(timeout=30)
             viewer.stop()
             lab.shutdown()
         received, alive = out.get(timeout=10) if pages.exitcode == 0 else (float("nan"), 0)
+        sps = {on: per_it * n / s for on, (s, n) in timed.items()}
         info = {
-            "viewer_fps": fps,
-            "client_mb_per_s": received / 1e6 / dt / clients,
+            "viewer_alone_sps": sps[False],
+            "viewer_fps": frames / wall,
+            "viewer_stream_cores": cores / wall,
+            "client_mb_per_s": received / 1e6 / wall / clients,
             "pages_alive": alive,
             "pages_registered": registered,
         }
-        return iterations * lab.trainer.ppo.num_steps_per_env * cfg.num_envs / dt, info
+        return sps[True], info
 
 
 def _pages(url: str, n: int, shown: int, ready, go, stop, out) -> None:
@@ -400,12 +420,14 @@ def print_bench(res: dict) -> None:
         v = res["viewer_train_sps"]
         print(
             f"PPO + viewer  : {v:10.0f} env steps/s  ({res['viewer_ratio']:.2f} × PPO alone; "
-            f"{res['viewer_fps']:.0f} frames/s streamed to a headless client)"
+            f"{res['viewer_ratio_alternating']:.2f} × the same lab with its stream paused, alternating; "
+            f"{res['viewer_fps']:.0f} frames/s streamed to a headless client, {res['viewer_stream_cores']:.2f} cores)"
         )
     n = res.get("clients", 1)
     if n > 1:
         v = res[f"viewer{n}_train_sps"]
         print(
             f"PPO + {n} pages: {v:10.0f} env steps/s  ({res[f'viewer{n}_ratio']:.2f} × PPO alone; "
-            f"{res[f'viewer{n}_fps']:.0f} frames/s, {res[f'viewer{n}_client_mb_per_s']:.2f} MB/s per page)"
+            f"{res[f'viewer{n}_ratio_alternating']:.2f} alternating; {res[f'viewer{n}_fps']:.0f} frames/s, "
+            f"{res[f'viewer{n}_stream_cores']:.2f} cores, {res[f'viewer{n}_client_mb_per_s']:.2f} MB/s per page)"
         )

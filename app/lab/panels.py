@@ -9,6 +9,7 @@ import numpy as np
 import plotly.graph_objects as go
 import viser
 import viser.uplot as uplot
+from viser import _messages
 
 from ...core.commands import COMMANDS, VELOCITY_COLUMNS
 from ...core.frames import Embedding, Frame
@@ -45,6 +46,24 @@ def _series(names: list[str], dashed: set[int] = frozenset()) -> tuple:
 
 # sim time in seconds: uPlot's x scale is a date by default, which printed "1/1/70 12:00am" and ":06.200"
 SECONDS = {"scales": {"x": uplot.Scale(time=False)}, "axes": (uplot.Axis(label="sim time [s]"), uplot.Axis())}
+
+
+def set_chart_data(chart: viser.GuiUplotHandle, data: tuple[np.ndarray, ...]) -> None:
+    """`chart.data = data`, without viser's per-array cast.
+
+    viser checks each array of the tuple against three typing generics it builds anew for every check: with
+    eight pages at the panel rate that was a third of the viewer thread's time (measured, py-spy). The
+    server's copy of the data is never read back (each page has its own charts), so only the page's is set.
+    """
+    arrays = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in data)
+    impl = getattr(chart, "_impl", None)
+    wire = getattr(getattr(impl, "gui_api", None), "_websock_interface", None)
+    if wire is None or not hasattr(_messages, "GuiUpdateMessage"):  # another viser: the public way
+        chart.data = arrays
+        return
+    if impl.removed:
+        raise RuntimeError("the chart was removed")
+    wire.queue_message(_messages.GuiUpdateMessage(impl.uuid, {"data": arrays}))
 
 
 class Plots:
@@ -103,20 +122,20 @@ class Plots:
         if series is None:
             return
         t = series.t
-        self.charts["rewards"].data = (t, *series.rewards)
+        set_chart_data(self.charts["rewards"], (t, *series.rewards))
         cmd, vel = series.cmd[:, k], series.vel[:, k]
-        self.charts["tracking"].data = (
-            t,
-            *(x for j in range(VELOCITY_COLUMNS) for x in (cmd[:, j], vel[:, j])),
+        set_chart_data(
+            self.charts["tracking"],
+            (t, *(x for j in range(VELOCITY_COLUMNS) for x in (cmd[:, j], vel[:, j]))),
         )
         tau = series.tau[:, k]
         for leg, joints in zip(self.legs, self.leg_joints, strict=True):
-            self.charts[leg].data = (t, *(tau[:, j] for j in joints))
+            set_chart_data(self.charts[leg], (t, *(tau[:, j] for j in joints)))
         if series.latents is not None:
             lat = series.latents[:, k]
             if self.units is None or self.units.max() >= lat.shape[1]:
                 self.units = pick_units(lat, NUM_LATENT)
-            self.charts["latents"].data = (t, *(lat[:, u] for u in self.units))
+            set_chart_data(self.charts["latents"], (t, *(lat[:, u] for u in self.units)))
 
 
 @dataclass

@@ -10,7 +10,7 @@ from ...core.config import EnvCfg
 from ...policies.ppo_cfg import PPOCfg
 from .access import Access
 from .live import Lab
-from .viewer import Viewer, check_port
+from .viewer import STREAM_CPU_SHARE, Viewer, check_port
 
 
 def serve(
@@ -26,6 +26,7 @@ def serve(
     record_max_gb: float | None = None,
     access: Access | None = None,
     ppo: PPOCfg | None = None,
+    stream_cpu: float = STREAM_CPU_SHARE,
 ) -> None:
     check_port(host, port)  # before minutes of setup, not after
     print("building the simulation…", flush=True)
@@ -41,7 +42,7 @@ def serve(
         ppo=ppo,
     )
     access = access or Access()
-    viewer = Viewer(lab, host=host, port=port, access=access)
+    viewer = Viewer(lab, host=host, port=port, access=access, cpu_share=stream_cpu)
     lab.start()
     viewer.start()
     what = (

@@ -11,6 +11,7 @@ from __future__ import annotations
 import base64
 import ctypes
 import functools
+import os
 import socket
 import threading
 import time
@@ -41,6 +42,8 @@ MAX_TRAIL_STEP = 0.5
 PANEL_HZ = 5.0
 """rate of the trails, paths, plots and panels: each redraw costs a software-WebGL page (measured: 16
 robots at 30 Hz, 9 fps without plots and trails, 3 fps with plots at 10 Hz)"""
+PANEL_MIN_HZ = 2.5
+"""the panels' rate while the stream runs below its full rate for the CPU budget (see STREAM_CPU_SHARE)"""
 TRAIL_S = 3.0
 """seconds of base and foot trajectory drawn behind each shown world"""
 STATIC = Path(__file__).resolve().parents[2] / "static"
@@ -50,6 +53,15 @@ CURRICULUM_PANEL_S = 2.0
 CAMERA_SETTLE_S = 3.0
 """a page that just loaded still reports viser's initial camera (offset 3, 3, 3) for a moment after the
 lab first placed it; its reports count as a user's orbit only after this long [s]"""
+STREAM_CPU_SHARE = 0.1
+"""share of the machine's CPU (all cores) the stream may use: our viewer thread and viser's event loop,
+which serializes every message once per page. Beyond it the frame rate falls (to MIN_RATE at worst), so
+pages do not take the training's cores: on 2 cores eight pages at 30 Hz used 0.38 cores and training ran
+at 0.56-0.74 of its speed alone (measured)"""
+MIN_RATE = 8.0
+"""the stream's frame rate never falls below this [Hz], whatever the pages cost"""
+RATE_WINDOW_S = 1.0
+"""how often the frame rate is fitted to the budget [s of wall clock]"""
 USER_QUIET_S = 1.0
 """a page's refreshed controls are not rewritten for this long after its user changed one [s]"""
 
@@ -181,13 +193,22 @@ class Viewer:
         port: int = 8080,
         rate: float = 30.0,
         access: Access | None = None,
+        cpu_share: float = STREAM_CPU_SHARE,
     ):
+        """`rate` is the most frames per second sent; `cpu_share` of the machine's CPU bounds what sending
+        them may cost (the rate falls, to MIN_RATE at worst, while the pages cost more; 1.0: no bound)."""
         check_port(host, port)
         self.source = source
         self.access = access or Access()
         self.refused = 0
         """changes refused because their page had no rights (view-only, or no token yet)"""
         self.rate = rate
+        self.rate_now = rate
+        """the frame rate the stream keeps now: `rate`, or less while the pages cost more than the budget"""
+        self.cpu_budget = cpu_share * (os.cpu_count() or 1)
+        """CPU the stream may use [cores]"""
+        self.cpu_used = 0.0
+        """CPU the stream used over the last window [cores]"""
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
         robot = source.robot
@@ -214,6 +235,9 @@ class Viewer:
         self._departed: set[int] = set()
         """pages that left before their GUI was built (their connect callback drops them)"""
         self.frames_shown = 0
+        self.streaming = threading.Event()
+        """set: frames are sent; cleared, the stream sends nothing (the bench times training both ways)"""
+        self.streaming.set()
         self.errors = 0
         self.last_error = ""
         self.trail_handle = self.server.scene.add_line_segments(
@@ -404,27 +428,57 @@ class Viewer:
             self.thread.join(timeout=5)
         self.server.stop()
 
+    def _stream_cpu(self) -> float:
+        """CPU seconds used so far by this thread and viser's event loop (its thread, where readable)."""
+        used = time.thread_time()
+        loop = getattr(getattr(self.server, "_websock_server", None), "_server_thread", None)
+        if loop is not None and loop.ident is not None and hasattr(time, "pthread_getcpuclockid"):
+            try:
+                used += time.clock_gettime(time.pthread_getcpuclockid(loop.ident))
+            except OSError:  # the loop's thread has ended
+                pass
+        return used
+
+    def _fit_rate(self, frames: int, cpu: float, wall: float) -> None:
+        """Set `rate_now` so that the stream's cost per frame, as measured over the window, fits the budget."""
+        self.cpu_used = cpu / wall
+        if frames == 0 or cpu <= 0.0:
+            return
+        affordable = self.cpu_budget / (cpu / frames)  # frames per second within the budget
+        # halfway each window: a page that joins or leaves moves the rate within a few seconds, without swings
+        target = min(self.rate, max(MIN_RATE, affordable))
+        self.rate_now = 0.5 * self.rate_now + 0.5 * target
+
     def _loop(self) -> None:
-        period = 1.0 / self.rate
-        slow_every = max(int(self.rate / PANEL_HZ), 1)
-        tick = 0
-        last = next_tick = time.perf_counter()
+        last = next_tick = next_panel = time.perf_counter()
+        window = (last, self._stream_cpu(), self.frames_shown)
         while not self._stop.is_set():
             t0 = time.perf_counter()
-            # ticks on a fixed schedule, so the average rate is `rate` whatever each tick costs
+            # ticks on a fixed schedule, so the average rate is `rate_now` whatever each tick costs
+            period = 1.0 / self.rate_now
             next_tick = max(next_tick + period, t0 - period)
-            frame = self.source.sample(t0 - last)
+            streaming = self.streaming.is_set()
+            frame = self.source.sample(t0 - last) if streaming else None
             last = t0
             if frame is not None:
+                # panels on their own clock, slowed with the frame rate (to PANEL_MIN_HZ): at 8 Hz, eight
+                # pages' panels at 5 Hz were a third of what the stream cost (measured)
+                panels = self.source.paused.is_set() or t0 >= next_panel
+                if panels:
+                    hz = max(PANEL_MIN_HZ, PANEL_HZ * self.rate_now / self.rate)
+                    next_panel = max(next_panel + 1.0 / hz, t0 - 0.5 / hz)
                 try:
                     # a paused source sends only the frames it stopped or was seeked to: show all of each
-                    self.show(frame, plots=self.source.paused.is_set() or tick % slow_every == 0)
+                    self.show(frame, plots=panels)
                 except Exception as e:  # a page that vanished mid-update must never stop the stream
                     self.errors += 1
                     self.last_error = repr(e)
-                tick += 1
-            elif self.history and any(st.fresh for st in list(self.clients.values())):
+            elif streaming and self.history and any(st.fresh for st in list(self.clients.values())):
                 self.show(self.history[-1], plots=True)  # a new page on a paused or idle source
+            if t0 - window[0] >= RATE_WINDOW_S:
+                cpu = self._stream_cpu()
+                self._fit_rate(self.frames_shown - window[2], cpu - window[1], t0 - window[0])
+                window = (t0, cpu, self.frames_shown)
             for title, body in self.source.notices():
                 for st in list(self.clients.values()):
                     st.client.add_notification(title, body, color="red")
@@ -467,9 +521,11 @@ class Viewer:
             with self.clients_lock:
                 clients = list(self.clients.values())
             for st in clients:
-                self._show_client(st, frame, xpos, status, series)
-                if curriculum is not None and st.curriculum is not None:
-                    st.curriculum.figure = curriculum
+                # one window per page per frame: each message queued outside it woke viser's loop once
+                with st.client.atomic():
+                    self._show_client(st, frame, xpos, status, series)
+                    if curriculum is not None and st.curriculum is not None:
+                        st.curriculum.figure = curriculum
         self.server.flush()
         self.frames_shown += 1
 
