@@ -56,8 +56,8 @@ lab first placed it; its reports count as a user's orbit only after this long [s
 STREAM_CPU_SHARE = 0.1
 """share of the machine's CPU (all cores) the stream may use: our viewer thread and viser's event loop,
 which serializes every message once per page. Beyond it the frame rate falls (to MIN_RATE at worst), so
-pages do not take the training's cores: on 2 cores eight pages at 30 Hz used 0.38 cores and training ran
-at 0.56-0.74 of its speed alone (measured)"""
+pages do not take the training's cores: on 2 cores eight pages at 30 Hz used 0.45 cores (0.38 once the
+charts skipped viser's cast) and training ran at 0.56-0.74 of its speed alone (measured)"""
 MIN_RATE = 8.0
 """the stream's frame rate never falls below this [Hz], whatever the pages cost"""
 RATE_WINDOW_S = 1.0
