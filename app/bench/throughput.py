@@ -296,7 +296,6 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     from ..lab.viewer import Viewer, free_port
 
     ctx = multiprocessing.get_context("spawn")
-    per_it = None
     timed = {True: [0.0, 0], False: [0.0, 0]}  # streaming: [seconds, iterations]
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
@@ -314,7 +313,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             lab.trainer.quiet = True
             lab.trainer.run(iterations=1)  # and the stream's rate settles to its budget meanwhile
             go.set()
-            frames = cores = wall = 0.0
+            frames = cores = 0.0
             for i in range(2 * iterations):
                 on = i % 2 == 1
                 viewer.streaming.set() if on else viewer.streaming.clear()
@@ -326,7 +325,6 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
                 if on:
                     frames += viewer.frames_shown - f0
                     cores += viewer.cpu_used * dt
-                    wall += dt
             registered = len(viewer.clients)
             per_it = lab.trainer.ppo.num_steps_per_env * cfg.num_envs
         finally:
@@ -338,6 +336,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             lab.shutdown()
         received, alive = out.get(timeout=10) if pages.exitcode == 0 else (float("nan"), 0)
         sps = {on: per_it * n / s for on, (s, n) in timed.items()}
+        wall = timed[True][0]
         info = {
             "viewer_alone_sps": sps[False],
             "viewer_fps": frames / wall,

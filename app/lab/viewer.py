@@ -521,11 +521,9 @@ class Viewer:
             with self.clients_lock:
                 clients = list(self.clients.values())
             for st in clients:
-                # one window per page per frame: each message queued outside it woke viser's loop once
-                with st.client.atomic():
-                    self._show_client(st, frame, xpos, status, series)
-                    if curriculum is not None and st.curriculum is not None:
-                        st.curriculum.figure = curriculum
+                self._show_client(st, frame, xpos, status, series)
+                if curriculum is not None and st.curriculum is not None:
+                    st.curriculum.figure = curriculum
         self.server.flush()
         self.frames_shown += 1
 
