@@ -61,6 +61,9 @@ class Task:
     height_scan: bool | None = None
     """give the critic (and an oracle's actor) the ground's heights around the feet; default: on for oracle
     and huwo"""
+    height_map: bool = False
+    """a perceptive policy: the actor sees the ground's height on a grid around the trunk (seed 003's terrain
+    samples); off, it walks blind"""
     memory_dim: int | None = None
     """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
     blocks: int | None = None
@@ -113,6 +116,7 @@ class Task:
         cfg.height_scan = (
             PPOCfg(policy=self.policy).height_scan if self.height_scan is None else self.height_scan
         )
+        cfg.height_map = self.height_map
         cfg.validate()
         return cfg
 
@@ -659,6 +663,8 @@ class Report:
     """seeds per IML baseline (default: --seeds); fewer fit their longer runs into one session"""
     gait_factor: int | None = None
     """train the gaits other than trot this many times trot's iterations (default 2; --quick 1)"""
+    blind: bool = False
+    """terrain: train and evaluate a blind policy (no height map in its observation)"""
     conditioned_factor: int | None = None
     """train the gait-conditioned policy (one for every gait) this many times trot's iterations (default 6;
     --quick 1)"""
@@ -666,6 +672,8 @@ class Report:
     def __call__(self) -> None:
         from .outputs.report import ReportPlan, command_line, run_report
 
+        if self.blind and self.name != "terrain":
+            raise ValueError(f"--blind applies to `report terrain`, not `report {self.name}`")
         if self.robot != "quadruped" and self.name != "huwo":
             raise ValueError(f"--robot applies to `report huwo`; `report {self.name}` has its own robot")
         out = self.out or Path("reports") / self.name
@@ -694,7 +702,7 @@ class Report:
             from .bench.throughput import limit_sps
             from .outputs.terrain_report import TerrainPlan, run_terrain_report
 
-            plan = TerrainPlan.make(self.quick, self.env_steps, self.num_envs, self.seed)
+            plan = TerrainPlan.make(self.quick, self.env_steps, self.num_envs, self.seed, self.blind)
             lim = limit_sps("quadruped", plan.num_envs, EnvCfg.decimation, 3.0, bound=ActionCfg.bound)
             run_terrain_report(plan, out, runs, command_line(ARGV), lim)
             return

@@ -177,6 +177,10 @@ class EnvCfg:
     height_scan: bool = False
     """the privileged observation also holds the ground's height under and around each foot (`--policy oracle`
     and `huwo` turn it on): what an oracle sees that a blind policy must infer"""
+    height_map: bool = False
+    """the actor (and so the critic) sees the ground's height on a 1.3 × 0.8 m grid of points around the trunk
+    (14 × 9 at 0.1 m, 0.8 m ahead to 0.5 m behind): a perceptive policy, as seed 003's "sampling heights of the
+    terrain" and legged_gym's measured heights; off, the policy walks blind"""
     seed: int = 0
     """random seed for resets and commands"""
     nthread: int = 0

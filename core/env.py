@@ -19,7 +19,7 @@ from . import gaits, imitation
 from .commands import VelocityCommand
 from .config import EnvCfg
 from .ground import Ground
-from .observations import ACTOR_TERMS, DR_TERMS, PRIVILEGED_TERMS, SCAN_TERMS, ObsLayout
+from .observations import ACTOR_TERMS, DR_TERMS, MAP_TERMS, PRIVILEGED_TERMS, SCAN_TERMS, ObsLayout
 from .randomization import DomainRandomizer
 from .rewards import build_terms
 from .sim import BatchSim, LoopCloser, build_model, mujoco_id
@@ -116,7 +116,7 @@ class VelocityEnv(VecEnv):
         self.command.sample(np.arange(n))
         self._compute_phase()
         self._read_state()
-        self.actor_obs = ObsLayout(ACTOR_TERMS, self.state)
+        self.actor_obs = ObsLayout(ACTOR_TERMS + (MAP_TERMS if cfg.height_map else ()), self.state)
         self.privileged_obs = ObsLayout(
             PRIVILEGED_TERMS
             + (DR_TERMS if self.dr is not None else ())
@@ -447,6 +447,7 @@ class VelocityEnv(VecEnv):
             friction=self.friction,
             dr_params=self.dr.privileged() if self.dr is not None else None,
             height_scan=self._height_scan() if self.cfg.height_scan else None,
+            height_map=self._height_map() if self.cfg.height_map else None,
         )
 
     SCAN_OFFSETS = np.array([[0.0, 0.0], [0.1, 0.0], [-0.1, 0.0], [0.0, 0.1], [0.0, -0.1]])
@@ -460,6 +461,19 @@ class VelocityEnv(VecEnv):
         points = feet[:, :, None, :2] + offsets[:, None]  # (N, F, 5, 2)
         ground = self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
         return np.clip(feet[:, :, None, 2] - ground, -1.0, 1.0).reshape(len(feet), -1).astype(np.float32)
+
+    MAP_X, MAP_Y = np.meshgrid(np.linspace(-0.5, 0.8, 14), np.linspace(-0.4, 0.4, 9), indexing="ij")
+    MAP_OFFSETS = np.stack([MAP_X.ravel(), MAP_Y.ravel()], axis=-1)
+    """the height map's points around the trunk, in its heading frame (x forward) [m]"""
+
+    def _height_map(self) -> np.ndarray:
+        trunk = self.sim.qpos[:, :3]
+        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
+        dx, dy = self.MAP_OFFSETS[:, 0], self.MAP_OFFSETS[:, 1]
+        points = trunk[:, None, :2] + np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, P, 2)
+        ground = self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
+        above = trunk[:, None, 2] - ground - self.robot.base_height
+        return np.clip(above, -1.0, 1.0).astype(np.float32)
 
     def _observations(self) -> TensorDict:
         clean = self.actor_obs.compute(self.state)

@@ -67,6 +67,16 @@ SCAN_TERMS: tuple[ObsTerm, ...] = (
     ),
 )
 """the ground around the feet, with `EnvCfg.height_scan`"""
+MAP_TERMS: tuple[ObsTerm, ...] = (
+    ObsTerm(
+        "height_map",
+        lambda s: s.height_map,
+        5.0,
+        "m",
+        "trunk height above the ground, less its standing height, at the map's points (deploy/SCHEMA.md)",
+    ),
+)
+"""the ground around the trunk, in the actor's view, with `EnvCfg.height_map`"""
 
 
 class ObsLayout:

@@ -87,6 +87,9 @@ class TaskState:
     height_scan: np.ndarray | None = None
     """(N, F × 5) each foot's height above the ground under it and 0.1 m ahead, behind, left and right of it
     (trunk-heading frame) [m], None unless `EnvCfg.height_scan`"""
+    height_map: np.ndarray | None = None
+    """(N, points) the trunk's height above the ground at a grid of points around it (trunk-heading frame),
+    less its standing height [m], None unless `EnvCfg.height_map`"""
 
     @property
     def num_envs(self) -> int:

@@ -266,6 +266,9 @@ def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
     assert (out / "levels.png").stat().st_size > 10_000
     text = (out / "README.md").read_text()
     assert "| stairs_up |" in text and "not reached" in text
+    # the report's policy sees the ground around it (seed 003's observation holds terrain samples)
+    assert json.loads((runs / "inl_trot_grid_dr_map_s0" / "config.json").read_text())["env"]["height_map"]
+    assert "height map of the ground around its trunk" in text
     # a second call reuses the run: no training, the same curve
     assert (
         main(["report", "terrain", "--quick", "--num-envs", "64", "--out", str(out), "--runs", str(runs)])

@@ -142,12 +142,15 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "pace", {"stride": 1.0, "phase_lead": 0.1}),
         ("quadruped", "bound", {"kind": "joint"}),
         ("toy_biped", "walk", {"stride": 1.0}),
+        ("quadruped", "trot", {"height_map": True}),  # a perceptive policy, on flat ground
     ],
 )
 def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, action):
     """Both from one state: the env's world 0 written into an MjData; observation and targets must agree
     (with a stride and a phase lead, the feedforward the contract describes is the env's)."""
-    cfg = EnvCfg(robot=robot, gait=gait, num_envs=2, action=ActionCfg(**action))
+    action = dict(action)
+    cfg = EnvCfg(robot=robot, gait=gait, num_envs=2, height_map=action.pop("height_map", False))
+    cfg.action = ActionCfg(**action)
     env = VelocityEnv(cfg)
     rng = np.random.default_rng(0)
     hold = {"vx": 0.4, "vy": -0.2, "yaw": 0.3, "period_scale": 1.2, "amplitude_scale": 0.8}

@@ -201,3 +201,28 @@ def test_stepping_stones_lie_one_gap_apart_from_the_platform_on(level):
         assert ray_down(m, d, edge - 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
         assert ray_down(m, d, edge + gap / 2, 0.0) == pytest.approx(-T.STONE_PIT_M, abs=1e-6)
         assert ray_down(m, d, edge + gap + 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():
+    blind = VelocityEnv(EnvCfg(num_envs=1, terrain="stairs_up", terrain_level=9))
+    assert "height_map" not in blind.actor_obs.slices
+    env = VelocityEnv(EnvCfg(num_envs=2, terrain="stairs_up", terrain_level=9, height_map=True))
+    assert env.actor_obs.dim == blind.actor_obs.dim + len(env.MAP_OFFSETS)
+    qpos, qvel = env.sim.qpos.copy(), env.sim.qvel.copy()
+    # both trunks on the first tread beyond the platform's edge, world 0 facing +x, world 1 facing +y
+    qpos[:, 0] += T.PLATFORM_HALF_M + 0.5
+    qpos[0, 3:7] = 1.0, 0.0, 0.0, 0.0
+    qpos[1, 3:7] = np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)
+    env.sim.set_state(np.arange(2), qpos, qvel)
+    seen = env.observe_now()["actor"][:, env.actor_obs.slice("height_map")].numpy() / 5.0
+    for w, (c, s) in enumerate(((1.0, 0.0), (0.0, 1.0))):
+        dx, dy = env.MAP_OFFSETS.T
+        points = qpos[w, :2] + np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)
+        ground = env.grid.height_at(points)
+        expect = np.clip(qpos[w, 2] - ground - env.robot.base_height, -1, 1)
+        np.testing.assert_allclose(seen[w], expect, atol=1e-5)
+    # world 0 looks up the stairs (+x): the treads ahead stand a step (0.2 m at level 9) above the ones behind
+    ahead = seen[0].reshape(14, 9)
+    assert ahead[0].mean() - ahead[-1].mean() > T.STEP_M[1] - 0.01
+    # world 1 looks along the tread (+y in the world, its left is −x, down the stairs)
+    assert np.ptp(seen[1].reshape(14, 9)[:, 4]) < 1e-6, "along one tread the ground is level"

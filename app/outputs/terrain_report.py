@@ -47,9 +47,13 @@ class TerrainPlan:
     eval_seconds: float = 10.0
     vx: float = 0.5
     """the evaluation command [m/s]"""
+    height_map: bool = True
+    """the policy sees the ground around its trunk (seed 003's observation holds terrain samples); False: blind"""
 
     @staticmethod
-    def make(quick: bool, env_steps: int | None, num_envs: int | None, seed: int) -> TerrainPlan:
+    def make(
+        quick: bool, env_steps: int | None, num_envs: int | None, seed: int, blind: bool = False
+    ) -> TerrainPlan:
         if quick:  # CI: a few iterations, the ends of the level range, short evaluations
             p = TerrainPlan(
                 env_steps=6 * PPOCfg().num_steps_per_env * 128, num_envs=128, seed=seed, levels=(0, 9)
@@ -59,6 +63,7 @@ class TerrainPlan:
         else:
             p = TerrainPlan(seed=seed)
         check_budget(env_steps, num_envs)
+        p.height_map = not blind
         p.env_steps = env_steps or p.env_steps
         if num_envs is not None:
             p.num_envs = num_envs
@@ -82,7 +87,13 @@ def grid_dr_cfg(num_envs: int, seed: int) -> EnvCfg:
 
 
 def train_cfg(plan: TerrainPlan) -> EnvCfg:
-    return grid_dr_cfg(plan.num_envs, plan.seed)
+    cfg = grid_dr_cfg(plan.num_envs, plan.seed)
+    cfg.height_map = plan.height_map
+    return cfg
+
+
+def run_name(plan: TerrainPlan) -> str:
+    return f"inl_trot_grid_dr{'_map' if plan.height_map else ''}_s{plan.seed}"
 
 
 def train(plan: TerrainPlan, run_dir: Path) -> float:
@@ -129,7 +140,7 @@ def evaluate_grid(plan: TerrainPlan, run_dir: Path) -> dict[str, dict[str, dict]
 
 
 def run_terrain_report(plan: TerrainPlan, out: Path, runs: Path, command: str, limit_sps: float) -> dict:
-    run_dir = runs / f"inl_trot_grid_dr_s{plan.seed}"
+    run_dir = runs / run_name(plan)
     train_s = train(plan, run_dir)
     if not list_checkpoints(run_dir):
         raise RuntimeError(f"{run_dir} holds no checkpoint after training")
@@ -237,6 +248,13 @@ def readme(s: dict) -> str:
         f"- Training: {plan['num_envs']} worlds, seed {plan['seed']}, the mixed grid (10 levels × 20 columns of "
         "8 m tiles), the level curriculum with its three fixes (`--curriculum fair`), heading commands and "
         f"domain randomization on; {s['env_steps'] / 1e6:.2f} M env steps.",
+        "- Observation: "
+        + (
+            "the policy sees a height map of the ground around its trunk (`--height-map`: 14 × 9 points, 1.3 × "
+            "0.8 m, as seed 003's observation holds terrain samples); `--blind` trains without it."
+            if plan.get("height_map", False)
+            else "blind (`--blind`): proprioception only, no height map."
+        ),
         f"- Mean level: {_f(s['mean_level_at_target_steps'])} at {TARGET_STEPS / 1e6:.0f} M env steps, "
         f"{_f(s['final_mean_level'])} at the end (highest {_f(s['max_mean_level'])}); the target "
         f"is ≥ {TARGET_LEVEL:.0f} within {TARGET_STEPS / 1e6:.0f} M env steps: "
