@@ -453,25 +453,28 @@ class VelocityEnv(VecEnv):
     SCAN_OFFSETS = np.array([[0.0, 0.0], [0.1, 0.0], [-0.1, 0.0], [0.0, 0.1], [0.0, -0.1]])
     """the height scan's points around each foot, in the trunk's heading frame [m]"""
 
+    def _ground_around(self, origins: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        """The ground's height (N, K, P) [m] at `offsets` (P, 2), turned into each trunk's heading frame,
+        around each world's `origins` (N, K, 2); 0 off a grid."""
+        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
+        dx, dy = offsets[:, 0], offsets[:, 1]
+        turned = np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, P, 2)
+        points = origins[:, :, None] + turned[:, None]  # (N, K, P, 2)
+        return self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
+
     def _height_scan(self) -> np.ndarray:
         feet = self.site_xpos[:, self.foot_site_ids]  # (N, F, 3)
-        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
-        dx, dy = self.SCAN_OFFSETS[:, 0], self.SCAN_OFFSETS[:, 1]
-        offsets = np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, 5, 2)
-        points = feet[:, :, None, :2] + offsets[:, None]  # (N, F, 5, 2)
-        ground = self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
+        ground = self._ground_around(feet[..., :2], self.SCAN_OFFSETS)
         return np.clip(feet[:, :, None, 2] - ground, -1.0, 1.0).reshape(len(feet), -1).astype(np.float32)
 
-    MAP_X, MAP_Y = np.meshgrid(np.linspace(-0.5, 0.8, 14), np.linspace(-0.4, 0.4, 9), indexing="ij")
-    MAP_OFFSETS = np.stack([MAP_X.ravel(), MAP_Y.ravel()], axis=-1)
-    """the height map's points around the trunk, in its heading frame (x forward) [m]"""
+    MAP_OFFSETS = np.stack(
+        np.meshgrid(np.linspace(-0.5, 0.8, 14), np.linspace(-0.4, 0.4, 9), indexing="ij"), axis=-1
+    ).reshape(-1, 2)
+    """the height map's 14 × 9 points around the trunk (x-major), in its heading frame (x forward) [m]"""
 
     def _height_map(self) -> np.ndarray:
         trunk = self.sim.qpos[:, :3]
-        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
-        dx, dy = self.MAP_OFFSETS[:, 0], self.MAP_OFFSETS[:, 1]
-        points = trunk[:, None, :2] + np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, P, 2)
-        ground = self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
+        ground = self._ground_around(trunk[:, None, :2], self.MAP_OFFSETS)[:, 0]  # (N, P)
         above = trunk[:, None, 2] - ground - self.robot.base_height
         return np.clip(above, -1.0, 1.0).astype(np.float32)
 

@@ -64,6 +64,7 @@ class Controller:
             raise MetadataError(f"action.type {self.action['type']!r} is not known here (instruction, joint)")
         self.base_height = float(meta["robot"]["base_height"])
         self.terms = obs["terms"]
+        self.term_dims = {t["name"]: int(t["dim"]) for t in self.terms}
         for t in self.terms:
             if t["name"] not in OBSERVATIONS:
                 raise MetadataError(
@@ -132,10 +133,6 @@ class Controller:
             target = self.q0 + self.feedback
         return np.clip(target, self.low, self.high)
 
-    def term_dim(self, name: str) -> int:
-        t = next(t for t in self.terms if t["name"] == name)
-        return int(t["dim"])
-
     def quat(self, data: mujoco.MjData) -> np.ndarray:
         return data.qpos[self.free_q + 3 : self.free_q + 7]
 
@@ -160,7 +157,7 @@ OBSERVATIONS = {
     "phase_cos": lambda c, d: np.cos(2 * np.pi * c.phase),
     "feedforward": lambda c, d: c.feedforward(),
     "height_map": lambda c, d: np.full(
-        c.term_dim("height_map"), np.clip(d.qpos[c.free_q + 2] - c.base_height, -1.0, 1.0)
+        c.term_dims["height_map"], np.clip(d.qpos[c.free_q + 2] - c.base_height, -1.0, 1.0)
     ),  # this check walks on flat ground: the ground is at 0 under every point
 }
 """what each observation term of the contract is, computed from MjData and the controller's own state"""
