@@ -171,3 +171,21 @@ def test_the_stream_rate_falls_to_what_its_cpu_budget_affords_and_comes_back(vie
     assert viewer.rate_now == pytest.approx(viewer.rate, rel=1e-3)
     viewer._fit_rate(frames=0, cpu=0.0, wall=1.0)  # a paused stream changes nothing
     assert viewer.rate_now == pytest.approx(viewer.rate, rel=1e-3)
+
+
+def test_a_page_camera_report_is_its_users_orbit_only_once_the_page_has_shown_ours():
+    """A loaded machine delivered viser's initial camera pose after the settle window, and the follow camera
+    took it for a user's orbit (4 m off). Until the page reports our offset once, other offsets are ignored;
+    a report between our look-at and position messages (a frame's motion off) is not an orbit either."""
+    st = ClientState(client=None)
+    ours, base = st.camera_offset.copy(), np.array([2.0, 1.0, 0.3])
+    st.take_camera_report(base + [4.2, 4.6, 2.75], base, stamp=1.0)  # viser's initial pose, late
+    assert np.allclose(st.camera_offset, ours) and not st.camera_synced
+    st.take_camera_report(base + ours, base, stamp=2.0)
+    assert st.camera_synced and st.camera_seen == 2.0
+    st.take_camera_report(base + ours + [0.02, 0.0, 0.0], base, stamp=2.1)  # mid-update, not an orbit
+    assert np.allclose(st.camera_offset, ours)
+    st.take_camera_report(base + [0.5, -2.0, 1.2], base, stamp=3.0)  # the user orbits
+    assert np.allclose(st.camera_offset, [0.5, -2.0, 1.2])
+    st.take_camera_report(base + [np.nan, 0.0, 0.0], base, stamp=4.0)  # a broken report changes nothing
+    assert np.allclose(st.camera_offset, [0.5, -2.0, 1.2])

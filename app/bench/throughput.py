@@ -291,12 +291,18 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     The pages run in their own process, as a browser's tabs would (reading eight pages' messages in the
     lab's process would bill the lab for the pages' work), and each picks its own world, so each gets its
     own plots and paths.
+
+    Where the stream's cost lands, per phase (streaming, and `viewer_alone_*` paused): the rollout's and the
+    update's seconds per iteration, and the cores the lab's process used (`viewer_lab_cores`); beside them
+    the cores the pages' own process used (`viewer_pages_cores`).
     """
     from ..lab.live import Lab
     from ..lab.viewer import Viewer, free_port
 
     ctx = multiprocessing.get_context("spawn")
-    timed = {True: [0.0, 0], False: [0.0, 0]}  # streaming: [seconds, iterations]
+    # streaming: [seconds, iterations, the lab's CPU seconds, rollout seconds, update seconds]
+    timed = {True: [0.0, 0, 0.0, 0.0, 0.0], False: [0.0, 0, 0.0, 0.0, 0.0]}
+    phase = [False]
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
@@ -314,14 +320,21 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             lab.trainer.run(iterations=1)  # and the stream's rate settles to its budget meanwhile
             go.set()
             frames = cores = 0.0
+
+            def parts(s) -> None:
+                timed[phase[0]][3] += s.collect_s
+                timed[phase[0]][4] += s.learn_s
+
+            lab.trainer.listeners.append(parts)
             for i in range(2 * iterations):
-                on = i % 2 == 1
+                on = phase[0] = i % 2 == 1
                 viewer.streaming.set() if on else viewer.streaming.clear()
-                f0, t0 = viewer.frames_shown, time.perf_counter()
+                f0, t0, c0 = viewer.frames_shown, time.perf_counter(), time.process_time()
                 lab.trainer.run(iterations=1)
                 dt = time.perf_counter() - t0
                 timed[on][0] += dt
                 timed[on][1] += 1
+                timed[on][2] += time.process_time() - c0
                 if on:
                     frames += viewer.frames_shown - f0
                     cores += viewer.cpu_used * dt
@@ -334,10 +347,18 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             pages.join(timeout=30)
             viewer.stop()
             lab.shutdown()
-        received, alive = out.get(timeout=10) if pages.exitcode == 0 else (float("nan"), 0)
-        sps = {on: per_it * n / s for on, (s, n) in timed.items()}
+        nan = float("nan")
+        received, alive, page_cores = out.get(timeout=10) if pages.exitcode == 0 else (nan, 0, nan)
+        sps = {on: per_it * t[1] / t[0] for on, t in timed.items()}
         wall = timed[True][0]
-        info = {
+        info = {}
+        for on, name in ((True, "viewer"), (False, "viewer_alone")):
+            s, n, cpu, rollout, update = timed[on]
+            info[f"{name}_lab_cores"] = cpu / s
+            info[f"{name}_rollout_s_per_it"] = rollout / n
+            info[f"{name}_update_s_per_it"] = update / n
+        info |= {
+            "viewer_pages_cores": page_cores,
             "viewer_alone_sps": sps[False],
             "viewer_fps": frames / wall,
             "viewer_stream_cores": cores / wall,
@@ -361,9 +382,10 @@ def _pages(url: str, n: int, shown: int, ready, go, stop, out) -> None:
         page.decode = False  # from here on the pages only drain what arrives, as the one-page figure did
     ready.set()
     go.wait()
-    b0 = sum(p.bytes for p in pages)
+    b0, c0, t0 = sum(p.bytes for p in pages), time.process_time(), time.perf_counter()
     stop.wait()
-    out.put((sum(p.bytes for p in pages) - b0, sum(not p.closed.is_set() for p in pages)))
+    cores = (time.process_time() - c0) / (time.perf_counter() - t0)
+    out.put((sum(p.bytes for p in pages) - b0, sum(not p.closed.is_set() for p in pages), cores))
     for page in pages:
         page.close()
 
@@ -430,3 +452,12 @@ def print_bench(res: dict) -> None:
             f"{res[f'viewer{n}_ratio_alternating']:.2f} alternating; {res[f'viewer{n}_fps']:.0f} frames/s, "
             f"{res[f'viewer{n}_stream_cores']:.2f} cores, {res[f'viewer{n}_client_mb_per_s']:.2f} MB/s per page)"
         )
+    for p in ("viewer", f"viewer{n}") if n > 1 else ("viewer",):
+        if f"{p}_lab_cores" in res:
+            print(
+                f"  {'1 page' if p == 'viewer' else f'{n} pages'}, streaming vs paused: rollout"
+                f" {res[f'{p}_rollout_s_per_it']:.3f} vs {res[f'{p}_alone_rollout_s_per_it']:.3f} s, update"
+                f" {res[f'{p}_update_s_per_it']:.3f} vs {res[f'{p}_alone_update_s_per_it']:.3f} s per iteration;"
+                f" the lab's process {res[f'{p}_lab_cores']:.2f} vs {res[f'{p}_alone_lab_cores']:.2f} cores,"
+                f" the pages' {res[f'{p}_pages_cores']:.3f}"
+            )

@@ -53,6 +53,9 @@ CURRICULUM_PANEL_S = 2.0
 CAMERA_SETTLE_S = 3.0
 """a page that just loaded still reports viser's initial camera (offset 3, 3, 3) for a moment after the
 lab first placed it; its reports count as a user's orbit only after this long [s]"""
+CAMERA_SAME_M = 0.05
+"""a page's camera offset within this of ours is ours, not a user's orbit [m] (the page may report between
+our look-at and position messages, while the robot moved a frame's distance)"""
 STREAM_CPU_SHARE = 0.1
 """share of the machine's CPU (all cores) the stream may use: our viewer thread and viser's event loop,
 which serializes every message once per page. Beyond it the frame rate falls (to MIN_RATE at worst), so
@@ -153,11 +156,15 @@ class ClientState:
     camera_seen: float = 0.0
     """wall time [s] of the page's last camera report taken (viser's update_timestamp); at placement,
     CAMERA_SETTLE_S ahead, so the page's reports count as its user's only from then on"""
+    camera_synced: bool = False
+    """the page has reported our offset once: until then a report is viser's initial pose arriving late
+    (seen on a loaded machine more than CAMERA_SETTLE_S after placement), not a user's orbit"""
     last_user_change: float = 0.0
     synced: dict = field(default_factory=dict)
     """the source's values as the last refresh wrote them, per label"""
     fresh: bool = True
     """a page whose panels were never drawn: it gets the last frame's even while the source is idle"""
+
     allowed: bool = True
     """whether this page may change anything (see access.py); the server checks it on every change"""
     controls: list = field(default_factory=list)
@@ -165,6 +172,19 @@ class ClientState:
     last_refusal_notice: float = 0.0
     loading: object = None
     """the "starting" notification, removed when the page's first frame and panels are sent"""
+
+    def take_camera_report(self, position, look_at, stamp: float) -> None:
+        """The page reported its camera: a user's orbit or zoom keeps its offset from then on, once the page
+        has shown ours (before that, a different offset is viser's initial pose)."""
+        self.camera_seen = stamp
+        offset = np.asarray(position, float) - np.asarray(look_at, float)
+        if not (np.all(np.isfinite(offset)) and np.linalg.norm(offset) > 1e-3):
+            return
+        moved = np.linalg.norm(offset - self.camera_offset) > CAMERA_SAME_M
+        if not self.camera_synced:
+            self.camera_synced = not moved
+        elif moved:
+            self.camera_offset = offset
 
     def notify_refusal(self, title: str, body: str) -> None:
         """A red notification, at most two a second: a page that floods refusals gets no flood back."""
@@ -536,11 +556,7 @@ class Viewer:
             if not st.camera_placed:
                 st.camera_placed, st.camera_seen = True, time.time() + CAMERA_SETTLE_S
             elif cam.update_timestamp > st.camera_seen:
-                # the page reported its camera: a user's orbit or zoom keeps its offset from then on
-                st.camera_seen = cam.update_timestamp
-                offset = np.asarray(cam.position) - np.asarray(cam.look_at)
-                if np.all(np.isfinite(offset)) and np.linalg.norm(offset) > 1e-3:
-                    st.camera_offset = offset
+                st.take_camera_report(cam.position, cam.look_at, cam.update_timestamp)
             base = xpos[k, 1]
             follow_camera(st.client, base, base + st.camera_offset)
         if status is None:
