@@ -152,3 +152,9 @@ def browser():
         b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS, env=chromium_env())
         yield b
         b.close()
+
+
+def pytest_collection_modifyitems(config, items):
+    # the few longest tests first: on two workers (`-n 2`) the rest then fills in beside them, instead of one
+    # worker waiting out a three-minute learning test at the end
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)

@@ -242,6 +242,7 @@ def test_bench_terrain_measures_the_grid_against_its_own_limit(capsys):
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
     out, runs = tmp_path / "terrain", tmp_path / "runs"
     assert (

@@ -15,6 +15,7 @@ ITERATIONS = 80
 match 0.66"""
 
 
+@pytest.mark.long
 def test_instructed_trot_learns_to_follow_a_forward_command(tmp_path):
     run = tmp_path / "learn"
     trainer = Trainer(EnvCfg(num_envs=512, seed=0), PPOCfg(), run, quiet=True)

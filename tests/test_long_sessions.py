@@ -269,6 +269,7 @@ def rss_mb() -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_soak_memory_stays_bounded_while_pages_churn_and_checkpoints_switch(tmp_path, capsys, caplog):
     """A training lab and a playing lab in one process, pages connecting and leaving every second, saves and
     checkpoint switches every few; resident memory after warm-up must stay within a bound.

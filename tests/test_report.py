@@ -8,6 +8,7 @@ from leglab.app.outputs.report import AMPLITUDES, PERIODS, TEST_TERRAINS
 pytestmark = pytest.mark.slow
 
 
+@pytest.mark.long
 def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp_path, capsys):
     out, runs = tmp_path / "gaits", tmp_path / "runs"
     args = ["report", "gaits", "--quick", "--iterations", "2", "--num-envs", "16"]
