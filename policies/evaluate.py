@@ -97,6 +97,11 @@ def evaluate(
     task_terms = build_terms(RewardCfg(gait_weights={}), env.gait_names, env.dt)
     steps = int(round(seconds / env.dt))
     warm = int(round(warmup_s / env.dt))
+    # how far each world got before it fell, and how high (on stairs: how many steps it climbed)
+    grid = env.ground.grid
+    start = env.sim.qpos[:, :2].copy()
+    ground0 = grid.height_at(start) if grid is not None else np.zeros(num_envs)
+    walked, climbed = np.zeros(num_envs), np.zeros(num_envs)
     for t in range(steps):
         if every and t and t % every == 0:
             env.command.apply(np.arange(num_envs), "gait", cycle[(t // every) % len(cycle)])
@@ -104,6 +109,10 @@ def evaluate(
         policy.reset(done)
         # the env resets a fallen world before returning; its pre-reset state is in terminated
         alive &= ~env.terminated
+        xy = env.sim.qpos[:, :2]
+        walked[alive] = np.maximum(walked, np.linalg.norm(xy - start, axis=1))[alive]
+        if grid is not None:
+            climbed[alive] = np.maximum(climbed, grid.height_at(xy) - ground0)[alive]
         if t < warm or not alive.any():
             continue
         v, w, c = env.base_lin_vel, env.base_ang_vel, env.cmd  # body frame, as of the step just taken
@@ -126,6 +135,8 @@ def evaluate(
         "yaw_error": mean(err["yaw"]),
         "vx_mean": mean(vx_all),
         "survival": float(alive.mean()),
+        "walked_m": float(np.median(walked)),
+        "climbed_m": float(np.median(climbed)),
         "contact_match": mean(match),
         "reward_per_step": mean(reward),
         "task_reward_per_step": mean(task_reward),

@@ -221,6 +221,8 @@ def test_eval_on_a_terrain_type_and_level_reports_them(tiny_run):
     res = json.loads(r.stdout.strip().splitlines()[-1])
     assert res["terrain"] == "stairs_down" and res["level"] == 3 and res["dr"] is True
     assert EVAL_KEYS <= set(res)
+    # worlds start on the peak of the stairs down: whatever they do, the ground under them never rises
+    assert res["climbed_m"] == 0.0 and 0.0 <= res["walked_m"] < 2.0, res
 
 
 @pytest.mark.slow

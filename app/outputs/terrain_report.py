@@ -131,9 +131,11 @@ def evaluate_grid(plan: TerrainPlan, run_dir: Path) -> dict[str, dict[str, dict]
         for level in plan.levels:
             cmd = EvalCommand(vx=plan.vx, terrain=kind, level=level, dr=True)
             r = evaluate(run_dir, cmd, plan.eval_seconds, plan.eval_worlds)
-            out[kind][str(level)] = {k: r[k] for k in ("survival", "vx_error", "yaw_error", "contact_match")}
+            keys = ("survival", "vx_error", "yaw_error", "contact_match", "walked_m", "climbed_m")
+            out[kind][str(level)] = {k: r[k] for k in keys}
             print(
-                f"  {kind:12s} level {level}: survival {r['survival']:.2f}, vx error {r['vx_error']:.3f}",
+                f"  {kind:12s} level {level}: survival {r['survival']:.2f}, vx error {r['vx_error']:.3f},"
+                f" walked {r['walked_m']:.2f} m, climbed {r['climbed_m']:.2f} m (medians)",
                 flush=True,
             )
     return out
