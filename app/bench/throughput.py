@@ -5,6 +5,7 @@ from __future__ import annotations
 import multiprocessing
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco.batch
@@ -283,6 +284,18 @@ def run_bench(
     return res
 
 
+@dataclass
+class _Phase:
+    """What the lab's iterations of one phase of `viewer_train_sps` (streaming or paused) took."""
+
+    seconds: float = 0.0
+    iterations: int = 0
+    cpu_s: float = 0.0
+    """CPU seconds of the lab's whole process"""
+    rollout_s: float = 0.0
+    update_s: float = 0.0
+
+
 def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1) -> tuple[float, dict]:
     """train_sps with the browser lab streaming `shown` worlds to `clients` headless pages, and beside it
     (`viewer_alone_sps`) the same lab's training with its stream paused, the two alternating an iteration at
@@ -300,9 +313,8 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     from ..lab.viewer import Viewer, free_port
 
     ctx = multiprocessing.get_context("spawn")
-    # streaming: [seconds, iterations, the lab's CPU seconds, rollout seconds, update seconds]
-    timed = {True: [0.0, 0, 0.0, 0.0, 0.0], False: [0.0, 0, 0.0, 0.0, 0.0]}
-    phase = [False]
+    timed = {True: _Phase(), False: _Phase()}  # streaming or paused
+    now = [timed[False]]  # the phase the iteration running now counts to
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
         viewer = Viewer(lab, port=free_port())
@@ -322,19 +334,20 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             frames = cores = 0.0
 
             def parts(s) -> None:
-                timed[phase[0]][3] += s.collect_s
-                timed[phase[0]][4] += s.learn_s
+                now[0].rollout_s += s.collect_s
+                now[0].update_s += s.learn_s
 
             lab.trainer.listeners.append(parts)
             for i in range(2 * iterations):
-                on = phase[0] = i % 2 == 1
+                on = i % 2 == 1
+                now[0] = timed[on]
                 viewer.streaming.set() if on else viewer.streaming.clear()
                 f0, t0, c0 = viewer.frames_shown, time.perf_counter(), time.process_time()
                 lab.trainer.run(iterations=1)
                 dt = time.perf_counter() - t0
-                timed[on][0] += dt
-                timed[on][1] += 1
-                timed[on][2] += time.process_time() - c0
+                timed[on].seconds += dt
+                timed[on].iterations += 1
+                timed[on].cpu_s += time.process_time() - c0
                 if on:
                     frames += viewer.frames_shown - f0
                     cores += viewer.cpu_used * dt
@@ -349,14 +362,14 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             lab.shutdown()
         nan = float("nan")
         received, alive, page_cores = out.get(timeout=10) if pages.exitcode == 0 else (nan, 0, nan)
-        sps = {on: per_it * t[1] / t[0] for on, t in timed.items()}
-        wall = timed[True][0]
+        sps = {on: per_it * t.iterations / t.seconds for on, t in timed.items()}
+        wall = timed[True].seconds
         info = {}
         for on, name in ((True, "viewer"), (False, "viewer_alone")):
-            s, n, cpu, rollout, update = timed[on]
-            info[f"{name}_lab_cores"] = cpu / s
-            info[f"{name}_rollout_s_per_it"] = rollout / n
-            info[f"{name}_update_s_per_it"] = update / n
+            t = timed[on]
+            info[f"{name}_lab_cores"] = t.cpu_s / t.seconds
+            info[f"{name}_rollout_s_per_it"] = t.rollout_s / t.iterations
+            info[f"{name}_update_s_per_it"] = t.update_s / t.iterations
         info |= {
             "viewer_pages_cores": page_cores,
             "viewer_alone_sps": sps[False],

@@ -164,7 +164,6 @@ class ClientState:
     """the source's values as the last refresh wrote them, per label"""
     fresh: bool = True
     """a page whose panels were never drawn: it gets the last frame's even while the source is idle"""
-
     allowed: bool = True
     """whether this page may change anything (see access.py); the server checks it on every change"""
     controls: list = field(default_factory=list)
