@@ -185,7 +185,11 @@ def test_a_hostile_page_changes_nothing_it_should_not_and_other_pages_keep_strea
             break
     time.sleep(3.0)
     frames = good.frames
-    time.sleep(2.0)
+    # beside a second test worker the flood's tail can hold the stream for a few seconds (seen once: no
+    # frame in 2 s); a stream that stopped for good gets none in 15 s either
+    deadline = time.time() + 15.0
+    while good.frames <= frames and time.time() < deadline:
+        time.sleep(0.1)
     assert good.frames > frames, "the other page still streams"
     assert lab.thread.is_alive() and viewer.thread.is_alive() and lab.mode == "train" and lab.policy is None
     cmd = lab.env.command
