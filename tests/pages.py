@@ -1,6 +1,7 @@
 """A lab's page in headless chromium, for the browser tests (imported by name: tests/ is on the path)."""
 
 import contextlib
+import time
 
 from leglab.app.lab.viewer import Viewer, free_port
 
@@ -21,3 +22,11 @@ def page_on(browser, lab):
         ctx.close()
         lab.shutdown()
         viewer.stop()
+
+
+def wait_until(cond, timeout: float, what: str, poll: float = 0.02) -> None:
+    """Poll `cond` until it holds; fail with `what` after `timeout` seconds."""
+    deadline = time.time() + timeout
+    while not cond():
+        assert time.time() < deadline, what
+        time.sleep(poll)

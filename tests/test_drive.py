@@ -1,10 +1,10 @@
 """Driving the selected world from the keyboard and from a gamepad read in the browser (static/drive.js)."""
 
 import os
-import time
 
 import numpy as np
 import pytest
+from pages import wait_until
 
 from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env, number_input
 from leglab.app.lab.live import Lab
@@ -83,13 +83,6 @@ def drive_page():
             lab.shutdown()
             viewer.stop()
             browser.close()
-
-
-def wait_until(cond, timeout: float, what: str) -> None:
-    deadline = time.time() + timeout
-    while not cond():
-        assert time.time() < deadline, what
-        time.sleep(0.02)
 
 
 @pytest.mark.slow

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from pages import wait_until
 
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.live import Lab
@@ -34,13 +35,6 @@ def small_lab(tmp: str, envs: int = 8) -> tuple[Lab, Viewer]:
         tmp, train_cfg=EnvCfg(num_envs=envs), num_shown=8, ppo=PPOCfg(num_steps_per_env=8), record=False
     )
     return lab, Viewer(lab, port=free_port())
-
-
-def wait_until(cond, timeout: float, what: str) -> None:
-    deadline = time.time() + timeout
-    while not cond():
-        assert time.time() < deadline, what
-        time.sleep(0.05)
 
 
 def test_eight_pages_each_get_frames_and_their_own_world_and_leaving_together_breaks_nothing(tmp_path):
