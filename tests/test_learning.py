@@ -9,10 +9,11 @@ from leglab.policies.ppo_cfg import PPOCfg
 from leglab.policies.train import Trainer
 
 pytestmark = pytest.mark.slow
-ITERATIONS = 80
-"""0.98 M env steps. Seed 0 meets every trot target from 61 iterations on (0.75 M: vx error 0.05, yaw error
-0.16, contact match 0.80); untrained, the feedforward alone gives vx error 0.39, yaw error 1.03, contact
-match 0.66"""
+ITERATIONS = 60
+"""0.74 M env steps. Seed 0's curve (evaluated as below, 2026-12-20): vx error 0.31 / 0.21 / 0.13 / 0.089 /
+0.072, yaw error 0.67 / 0.42 / 0.25 / 0.18 / 0.15 and contact match 0.74 / 0.78 / 0.80 / 0.80 / 0.83 at 30 / 40 /
+50 / 60 / 80 iterations; untrained, the feedforward alone gives vx error 0.39, yaw error 1.03, contact match
+0.66. At 60 the bounds below keep a margin of 2× on both errors"""
 
 
 @pytest.mark.long
