@@ -49,6 +49,9 @@ AMPLITUDES = (0.7, 0.88, 2.08, 4.0)
 """seed 000's motion-adaption factors"""
 TEST_TERRAINS = ("flat", "rock", "moss", "snow", "sand")
 BC_CURRICULUM_STEPS = 65e6
+TRAIN_SHARE = 0.3
+"""a report's runs train at about this × the physics limit on 2 cores (0.22-0.33 at 256 worlds in CI runs,
+about 0.5 at 512): the first guess of how long they take, before the runs themselves say"""
 
 
 @dataclass
@@ -187,13 +190,14 @@ def plan_runs(plan: ReportPlan) -> list[RunSpec]:
     return runs
 
 
-def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
-    """Train one run to the plan's iteration budget, resuming a partial one; a finished run is left alone."""
+def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> int:
+    """Train one run to the plan's iteration budget, resuming a partial one; a finished run is left alone.
+    Returns the iterations trained now."""
     from ...policies.train import Trainer
 
     if (run_dir / "done.json").exists():
         print(f"  {spec.name}: finished earlier, kept", flush=True)
-        return
+        return 0
     cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
     cfg.commands.gaits = spec.gaits
     ppo = PPOCfg(save_interval=plan.save_interval)
@@ -210,6 +214,7 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> None:
     wall = time.perf_counter() - t0
     (run_dir / "done.json").write_text(json.dumps({"iterations": spec.iterations, "wall_s": wall}))
     print(f"\r  {spec.name}: trained in {wall:.0f} s{' ' * 30}", flush=True)
+    return max(left, 0)
 
 
 def _progress(spec: RunSpec, s) -> None:
@@ -281,13 +286,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     specs = plan_runs(plan)
     todo = [s for s in specs if not (runs_root / s.name / "done.json").exists()]
     steps = sum(s.iterations for s in todo) * ROLLOUT * plan.num_envs
-    # measured on 2 cores: ~12k env steps/s while training, so ~6k per core
-    minutes = steps / (6000 * cores) / 60 * 1.4
     print(f"report gaits: {len(specs)} runs × {plan.iterations} iterations × {plan.num_envs} worlds → {out}")
-    print(
-        f"  {len(todo)} to train on {cores} CPU cores: about {minutes:.0f} min"
-        f"{'' if cores >= 4 else ' (few cores: slower, but it finishes)'}"
-    )
     out.mkdir(parents=True, exist_ok=True)
     runs_root.mkdir(parents=True, exist_ok=True)
     # wall times mean little without the machine's speed: its physics limit, measured now (2 × 2 s)
@@ -296,10 +295,23 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     task = EnvCfg()
     lim = limit_sps("quadruped", plan.num_envs, task.decimation, 2.0, bound=task.action.bound)
     print(f"  this machine's physics limit: {lim / 1e3:.1f}k env steps/s ({plan.num_envs} worlds)")
+    # a first guess; after each run, the rate the runs so far actually trained at
+    minutes = steps / (TRAIN_SHARE * lim) / 60
+    print(
+        f"  {len(todo)} to train on {cores} CPU cores: about {minutes:.0f} min"
+        f"{'' if cores >= 4 else ' (few cores: slower, but it finishes)'}; the evaluations come after"
+    )
     t0 = time.perf_counter()
+    trained_s, trained_steps = 0.0, 0
     for k, spec in enumerate(specs):
         print(f"[{k + 1}/{len(specs)}] {spec.name}", flush=True)
-        train_run(spec, plan, runs_root / spec.name)
+        t_run = time.perf_counter()
+        if trained := train_run(spec, plan, runs_root / spec.name):
+            trained_s += time.perf_counter() - t_run
+            trained_steps += trained * ROLLOUT * plan.num_envs
+            left = steps - trained_steps
+            if left > 0:
+                print(f"  about {left / trained_steps * trained_s / 60:.0f} min of training left", flush=True)
 
     print("evaluating checkpoints (learning curves)", flush=True)
     curves = {s.name: learning_curve(s, plan, runs_root / s.name) for s in specs}
