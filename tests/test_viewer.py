@@ -6,9 +6,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from leglab.app.lab.clients import ClientState
 from leglab.app.lab.live import Lab
 from leglab.app.lab.source import Change, clamped
-from leglab.app.lab.viewer import ClientState, Viewer, free_port
+from leglab.app.lab.viewer import Viewer, free_port
 from leglab.core.commands import COMMAND_LABELS
 from leglab.core.config import EnvCfg
 
