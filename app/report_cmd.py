@@ -25,7 +25,7 @@ class Report:
 
     name: tyro.conf.Positional[Literal["gaits", "terrain", "bennett", "huwo"]]
     quick: bool = False
-    """a smoke-sized budget that finishes within 10 minutes on 2 cores (gaits: 1 seed, 40 iterations × 256
+    """a smoke-sized budget that finishes within 10 minutes on 2 cores (gaits: 1 seed, 40 iterations × 128
     worlds; terrain: 6 iterations × 128 worlds, levels 0 and 9)"""
     env_steps: int | None = None
     """terrain, bennett, huwo: the training budget in env steps (default 20 M, the issues' target; huwo: 1 M per

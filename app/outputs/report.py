@@ -112,7 +112,7 @@ class ReportPlan:
         if quick:
             # evaluations of 3 s (1 s warm-up, 2 s measured), as the terrain report's quick form: most of this
             # form's time went to its 60-odd evaluations
-            plan = ReportPlan(1, 40, 256, 5, GAITS, METHODS, 16, 3.0, 16, 3.0)
+            plan = ReportPlan(1, 40, 128, 5, GAITS, METHODS, 16, 3.0, 16, 3.0)
         else:
             plan = ReportPlan(
                 3, 250, 512, 10, GAITS, METHODS, 32, 6.0, 32, 10.0, conditioned_factor=6, gait_factor=2
