@@ -50,6 +50,7 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     # one gait-conditioned policy, judged at each gait of the set
     assert set(s["gait_conditioned"]) == {"trot", "pace"}
     assert all({"survival", "contact_match", "vx_error"} <= set(v) for v in s["gait_conditioned"].values())
+    assert 0.0 <= s["switch_survival"] <= 1.0  # the same policy, its gait changed every 2 s (issue 18)
     cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]["gaits"]
     assert cond == ["trot", "pace"]
     readme = (out / "README.md").read_text()
