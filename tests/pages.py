@@ -24,9 +24,9 @@ def page_on(browser, lab):
         viewer.stop()
 
 
-def wait_until(cond, timeout: float, what: str, poll: float = 0.02) -> None:
+def wait_until(cond, timeout: float, what: str) -> None:
     """Poll `cond` until it holds; fail with `what` after `timeout` seconds."""
     deadline = time.time() + timeout
     while not cond():
         assert time.time() < deadline, what
-        time.sleep(poll)
+        time.sleep(0.02)

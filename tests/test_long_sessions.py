@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from pages import wait_until
 
 from leglab.policies.checkpoints import load_checkpoint
 
@@ -187,10 +188,7 @@ def test_a_hostile_page_changes_nothing_it_should_not_and_other_pages_keep_strea
     frames = good.frames
     # beside a second test worker the flood's tail can hold the stream for a few seconds (seen once: no
     # frame in 2 s); a stream that stopped for good gets none in 15 s either
-    deadline = time.time() + 15.0
-    while good.frames <= frames and time.time() < deadline:
-        time.sleep(0.1)
-    assert good.frames > frames, "the other page still streams"
+    wait_until(lambda: good.frames > frames, 15.0, "the other page still streams")
     assert lab.thread.is_alive() and viewer.thread.is_alive() and lab.mode == "train" and lab.policy is None
     cmd = lab.env.command
     assert np.all(np.isfinite(cmd.values)) and np.all(np.abs(cmd.cmd[:, 0]) <= 1.0)
