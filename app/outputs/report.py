@@ -309,7 +309,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         if trained := train_run(spec, plan, runs_root / spec.name):
             trained_s += time.perf_counter() - t_run
             trained_steps += trained * ROLLOUT * plan.num_envs
-            left = steps - trained_steps
+            left = sum(s.iterations for s in specs[k + 1 :] if s in todo) * ROLLOUT * plan.num_envs
             if left > 0:
                 print(f"  about {left / trained_steps * trained_s / 60:.0f} min of training left", flush=True)
 
