@@ -129,6 +129,8 @@ def test_grid_columns_follow_the_proportions_and_rows_the_levels():
         ({"proportions": {"lava": 1.0}}, "valid types: flat, slope_up"),
         ({"tile_m": 1.0}, "grid.tile_m"),
         ({"border_m": -2}, "grid.border_m"),
+        ({"fine_cell_m": 0.03}, "grid.fine_cell_m"),
+        ({"fine_types": ("lava",)}, "valid types: flat, slope_up"),
     ],
 )
 def test_unbuildable_grids_are_one_line_errors_naming_the_field(kw, field):
@@ -201,6 +203,44 @@ def test_stepping_stones_lie_one_gap_apart_from_the_platform_on(level):
         assert ray_down(m, d, edge - 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
         assert ray_down(m, d, edge + gap / 2, 0.0) == pytest.approx(-T.STONE_PIT_M, abs=1e-6)
         assert ray_down(m, d, edge + gap + 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("level", [0, 1, 2, 3, 9])
+def test_stepping_stones_open_the_gap_asked_for_in_the_default_heightfield(level):
+    # the 0.1 m heightfield opened none at levels 0-1 and 0.2 m at levels 2-3; the stones' own 2.5 cm one
+    # opens each within two of its cells (the half-cell the stones grow by, on each side)
+    g = one_tile("stones", level)
+    assert len(g.boxes) == 0 and len(g.fine) == 1
+    m, d = compiled(g)
+    stone, gap = T.lerp(T.STONE_M, level / 9), T.lerp(T.GAP_M, level / 9)
+    platform = stone + gap + stone / 2
+    xs = np.arange(platform - 0.1, platform + 2 * (stone + gap), 0.002)
+    z = np.array([ray_down(m, d, x, 0.013) for x in xs])
+    low = z < -T.STONE_PIT_M / 2  # deeper than half the pit: a foot falls in
+    starts, stops = (
+        np.flatnonzero(np.diff(low.astype(int)) == 1),
+        np.flatnonzero(np.diff(low.astype(int)) == -1),
+    )
+    widths = (stops - starts) * 0.002
+    assert len(widths) == 2, widths  # the gap after the platform, then after the first ring
+    assert np.all(widths > gap - 2 * g.cfg.fine_cell_m - 0.003) and np.all(widths < gap + 0.003), widths
+    assert z.max() == pytest.approx(0.0, abs=1e-6) and z.min() == pytest.approx(-T.STONE_PIT_M, abs=0.03)
+
+
+def test_a_ball_falls_into_a_stones_gap_and_rests_on_a_stone():
+    g = one_tile("stones", 9)
+    stone, gap = T.lerp(T.STONE_M, 1.0), T.lerp(T.GAP_M, 1.0)
+    edge = stone + gap + stone / 2  # the platform's edge
+    ends = []
+    for x in (edge + gap / 2, edge + gap + stone / 2):  # over the gap, over the first ring's stone
+        spec = mujoco.MjSpec.from_string(PLANE)
+        g.apply(spec)
+        spec.body("ball").pos = [x, 0.0, 0.3]
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_step(m, d, nstep=500)
+        ends.append(d.qpos[2])
+    assert ends[0] < -0.3 and ends[1] == pytest.approx(0.05, abs=0.01)
 
 
 def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():

@@ -9,6 +9,7 @@ of the batch shares it and stands on its own tile (worlds of one batch never tou
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import groupby
 
 import mujoco
 import numpy as np
@@ -51,17 +52,28 @@ class GridCfg:
     """stairs, obstacles and stepping stones as box geoms with exact vertical edges; off, they are drawn
     into the heightfield, where an edge rises over one cell. Boxes cost physics 4-16× per tile type
     (MuJoCo processes every geom of the model in every step), so they are off by default"""
+    fine_types: tuple[str, ...] = ("stones",)
+    """types drawn into a heightfield of their own at `fine_cell_m` (with `boxes` off): in the 0.1 m one a
+    stepping stones' gap opens 0.2 m wide or not at all, where levels 0-3 ask for 0.05-0.17 m. A heightfield
+    costs a foot only the cells under it, where boxes for the stones alone cost the grid's physics 40 %"""
+    fine_cell_m: float = 0.025
+    """resolution of the `fine_types`' heightfield [m]"""
 
     def validate(self, robot_length_m: float = 0.0) -> None:
         """A one-line ValueError naming the field that makes the grid unbuildable."""
         for name in ("rows", "cols"):
             if getattr(self, name) < 1:
                 raise ValueError(f"grid.{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("tile_m", "cell_m"):
+        for name in ("tile_m", "cell_m", "fine_cell_m"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"grid.{name} must be positive [m], got {getattr(self, name)}")
         if self.border_m < 0:
             raise ValueError(f"grid.border_m must not be negative [m], got {self.border_m}")
+        for t in self.fine_types:
+            check_type(t)
+        step = self.cell_m / self.fine_cell_m
+        if abs(step - round(step)) > 1e-6:
+            raise ValueError(f"grid.fine_cell_m {self.fine_cell_m} m must divide grid.cell_m {self.cell_m} m")
         for t, p in self.proportions.items():
             check_type(t)
             if p < 0 or not np.isfinite(p):
@@ -87,6 +99,54 @@ class GridCfg:
         for t in by_rest[: self.cols - sum(count.values())]:
             count[t] += 1
         return [t for t in shares for _ in range(count[t])]
+
+
+@dataclass
+class FineField:
+    """A finer heightfield over a run of columns: the ground MuJoCo collides with there."""
+
+    heights: np.ndarray
+    """(ny, nx) [m] at vertices `xs` × `ys`"""
+    xs: np.ndarray
+    ys: np.ndarray
+    step: int
+    """fine cells per coarse cell"""
+    rows: slice
+    """the coarse vertices it covers, along y"""
+    cols: slice
+    """along x"""
+
+
+def _raise(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray, box: np.ndarray, grow: float) -> None:
+    """Lift the vertices of `heights` (at `xs` × `ys`) within `grow` [m] of a box's footprint to its top."""
+    bx, by, _, hi, hx, hy = box
+    i0, i1 = np.searchsorted(ys, [by - hy - grow, by + hy + grow])
+    j0, j1 = np.searchsorted(xs, [bx - hx - grow, bx + hx + grow])
+    heights[i0:i1, j0:j1] = np.maximum(heights[i0:i1, j0:j1], hi)
+
+
+def _add_hfield(spec: mujoco.MjSpec, name: str, heights: np.ndarray, size: np.ndarray) -> str:
+    """A heightfield asset of `heights` (ny, nx) [m] spanning `size` (x, y) [m]; its geom sits at the lowest
+    height."""
+    lo, hi = float(heights.min()), float(heights.max())
+    span = max(hi - lo, 1e-4)
+    ny, nx = heights.shape
+    spec.add_hfield(
+        name=name,
+        # MuJoCo scales the normalised map by size[2] from the geom's z; size[3] is the solid base below
+        size=[size[0] / 2, size[1] / 2, span, 0.5],
+        nrow=ny,
+        ncol=nx,
+        userdata=((heights - lo) / span).astype(np.float32).ravel(),
+    )
+    return name
+
+
+def _copy_contact(src: mujoco.MjsGeom, dst: mujoco.MjsGeom) -> None:
+    """Give a terrain geom the floor's contact properties and look."""
+    for attr in ("friction", "condim", "solref", "solimp", "priority", "contype", "conaffinity", "rgba"):
+        setattr(dst, attr, getattr(src, attr))
+    dst.material = src.material
 
 
 class TerrainGrid:
@@ -118,33 +178,83 @@ class TerrainGrid:
         """the start point at the centre of each tile (rows, cols, 3) [m]"""
         for r in range(rows):
             for c in range(cols):
-                x0 = -self.size[0] / 2 + border + r * tile
-                y0 = -self.size[1] / 2 + border + c * tile
-                i0, i1 = np.searchsorted(self.ys, [y0 - 1e-9, y0 + tile - 1e-9])
-                j0, j1 = np.searchsorted(self.xs, [x0 - 1e-9, x0 + tile - 1e-9])
-                cx, cy = x0 + tile / 2, y0 + tile / 2
-                x, y = np.meshgrid(self.xs[j0:j1] - cx, self.ys[i0:i1] - cy)
-                d = self.tile_levels[r, c] / max(num_levels - 1, 1)
-                rng = np.random.default_rng([cfg.seed, r, c])
-                t = TYPES[self.columns[c]](x, y, d, tile, rng)
-                self.heights[i0:i1, j0:j1] = t.heights
-                boxes += [(bx + cx, by + cy, lo, hi, hx, hy) for bx, by, lo, hi, hx, hy in t.boxes]
-                self.box_tiles += [(r, c)] * len(t.boxes)
-                self.centres[r, c, :2] = cx, cy
+                tile_boxes = self._draw(r, c, self.xs, self.ys, self.heights)
+                boxes += tile_boxes
+                self.box_tiles += [(r, c)] * len(tile_boxes)
         self.boxes = np.array(boxes, np.float64).reshape(-1, 6)
         """(k, 6): centre x, centre y, bottom z, top z, half x, half y [m]"""
+        runs = self._fine_runs()
+        fine = np.array([any(a <= c < b for a, b in runs) for _, c in self.box_tiles], bool).reshape(-1)
+        if not cfg.boxes:
+            # drawn into the heightfield, a box covers the vertices within half a cell of it: a gap narrower
+            # than a cell closes instead of becoming a trench a cell wide on each side
+            for k in np.flatnonzero(~fine):
+                _raise(self.xs, self.ys, self.heights, self.boxes[k], cell / 2 - 1e-9)
         self.surface = self.heights.copy()
-        """the ground's top at every vertex, boxes included (ny, nx) [m]"""
-        # drawn into the heightfield, a box covers the vertices within half a cell of it: a gap narrower than
-        # a cell (the easiest stepping stones') closes instead of becoming a trench a cell wide on each side
-        grow = 0.0 if cfg.boxes else cell / 2 - 1e-9
-        for bx, by, _, hi, hx, hy in self.boxes:
-            i0, i1 = np.searchsorted(self.ys, [by - hy - grow, by + hy + grow])
-            j0, j1 = np.searchsorted(self.xs, [bx - hx - grow, bx + hx + grow])
-            self.surface[i0:i1, j0:j1] = np.maximum(self.surface[i0:i1, j0:j1], hi)
-        if not cfg.boxes:  # the boxes become heightfield cells
-            self.heights, self.boxes, self.box_tiles = self.surface, self.boxes[:0], []
+        """the ground's top at every vertex, boxes and fine heightfields included (ny, nx) [m]"""
+        if cfg.boxes:
+            for box in self.boxes:
+                _raise(self.xs, self.ys, self.surface, box, 0.0)
+        else:  # the boxes became heightfield cells
+            self.boxes, self.box_tiles = self.boxes[:0], []
+        self.fine = [self._fine_block(a, b) for a, b in runs]
+        """the finer heightfields of the `fine_types`' columns"""
+        for f in self.fine:
+            coarse = f.heights[:: f.step, :: f.step]
+            self.surface[f.rows, f.cols] = self.heights[f.rows, f.cols] = coarse
+            # the coarse field sinks under the fine one, but for its outline, where it meets the neighbours
+            inner = slice(f.rows.start + 1, f.rows.stop - 1), slice(f.cols.start + 1, f.cols.stop - 1)
+            self.heights[inner] = f.heights.min() - 0.05
         self.centres[..., 2] = self.height_at(self.centres[..., :2].reshape(-1, 2)).reshape(rows, cols)
+
+    def _origin(self, r: int, c: int) -> tuple[float, float]:
+        """The corner (least x, least y) of tile (r, c) [m]."""
+        half, border, tile = self.size / 2, self.cfg.border_m, self.cfg.tile_m
+        return -half[0] + border + r * tile, -half[1] + border + c * tile
+
+    def _draw(self, r: int, c: int, xs: np.ndarray, ys: np.ndarray, heights: np.ndarray) -> list[tuple]:
+        """Draw tile (r, c)'s heights into `heights` at vertices `xs` × `ys`; its boxes in grid coordinates."""
+        tile = self.cfg.tile_m
+        x0, y0 = self._origin(r, c)
+        i0, i1 = np.searchsorted(ys, [y0 - 1e-9, y0 + tile - 1e-9])
+        j0, j1 = np.searchsorted(xs, [x0 - 1e-9, x0 + tile - 1e-9])
+        cx, cy = x0 + tile / 2, y0 + tile / 2
+        x, y = np.meshgrid(xs[j0:j1] - cx, ys[i0:i1] - cy)
+        d = self.tile_levels[r, c] / max(self.num_levels - 1, 1)
+        rng = np.random.default_rng([self.cfg.seed, r, c])
+        t = TYPES[self.columns[c]](x, y, d, tile, rng)
+        heights[i0:i1, j0:j1] = t.heights
+        self.centres[r, c, :2] = cx, cy
+        return [(bx + cx, by + cy, lo, hi, hx, hy) for bx, by, lo, hi, hx, hy in t.boxes]
+
+    def _fine_runs(self) -> list[tuple[int, int]]:
+        """The runs of adjacent columns [first, last + 1) that a finer heightfield draws."""
+        if self.cfg.boxes:
+            return []
+        runs, c = [], 0
+        for fine, group in groupby(self.columns, key=lambda t: t in self.cfg.fine_types):
+            n = len(list(group))
+            if fine:
+                runs.append((c, c + n))
+            c += n
+        return runs
+
+    def _fine_block(self, first: int, stop: int) -> FineField:
+        """Columns [first, stop) of every row drawn at `fine_cell_m`, their boxes raised into the cells."""
+        cfg, rows = self.cfg, self.tile_levels.shape[0]
+        f = cfg.fine_cell_m
+        x0, y0 = self._origin(0, first)
+        xs = x0 + f * np.arange(int(round(rows * cfg.tile_m / f)) + 1)
+        ys = y0 + f * np.arange(int(round((stop - first) * cfg.tile_m / f)) + 1)
+        heights = np.zeros((len(ys), len(xs)))
+        for r in range(rows):
+            for c in range(first, stop):
+                for box in self._draw(r, c, xs, ys, heights):
+                    _raise(xs, ys, heights, np.array(box), f / 2 - 1e-9)
+        step = int(round(cfg.cell_m / f))
+        i0, j0 = np.searchsorted(self.ys, y0 - 1e-9), np.searchsorted(self.xs, x0 - 1e-9)
+        n_i, n_j = (len(ys) - 1) // step + 1, (len(xs) - 1) // step + 1
+        return FineField(heights, xs, ys, step, slice(i0, i0 + n_i), slice(j0, j0 + n_j))
 
     @staticmethod
     def curriculum(cfg: GridCfg) -> TerrainGrid:
@@ -182,20 +292,16 @@ class TerrainGrid:
         geom = spec.geom(floor)
         if geom is None:
             raise ValueError(f"no floor geom {floor!r} in the robot's MJCF")
-        lo, hi = float(self.heights.min()), float(self.heights.max())
-        span = max(hi - lo, 1e-4)
-        ny, nx = self.heights.shape
-        spec.add_hfield(
-            name="terrain",
-            # MuJoCo scales the normalised map by size[2] from the geom's z; size[3] is the solid base below
-            size=[self.size[0] / 2, self.size[1] / 2, span, 0.5],
-            nrow=ny,
-            ncol=nx,
-            userdata=((self.heights - lo) / span).astype(np.float32).ravel(),
-        )
+        _add_hfield(spec, "terrain", self.heights, self.size)
         geom.type = mujoco.mjtGeom.mjGEOM_HFIELD
         geom.hfieldname = "terrain"
-        geom.pos = [0.0, 0.0, lo]
+        geom.pos = [0.0, 0.0, float(self.heights.min())]
+        for k, f in enumerate(self.fine):
+            size = np.array([f.xs[-1] - f.xs[0], f.ys[-1] - f.ys[0]])
+            name = _add_hfield(spec, f"terrain_fine{k}", f.heights, size)
+            g = spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=name)
+            g.pos = [(f.xs[0] + f.xs[-1]) / 2, (f.ys[0] + f.ys[-1]) / 2, float(f.heights.min())]
+            _copy_contact(geom, g)
         # one static body per tile: the broadphase then skips a tile's boxes by its bounding box, where boxes
         # all in the world body cost every collision check a pass over all of them
         bodies: dict[tuple[int, int], mujoco.MjsBody] = {}
@@ -209,18 +315,7 @@ class TerrainGrid:
                 pos=[bx, by, (b_lo + b_hi) / 2],
                 size=[hx, hy, max((b_hi - b_lo) / 2, 1e-3)],
             )
-            for attr in (
-                "friction",
-                "condim",
-                "solref",
-                "solimp",
-                "priority",
-                "contype",
-                "conaffinity",
-                "rgba",
-            ):
-                setattr(g, attr, getattr(geom, attr))
-            g.material = geom.material
+            _copy_contact(geom, g)
 
     def tile_mesh(
         self, row: int, col: int, cell: float = 0.2, margin: float = 0.0
