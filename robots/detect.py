@@ -48,19 +48,10 @@ from .build import (
 )
 from .config import RobotCfg
 from .overrides import Overrides
+from .pose_gains import LIFT_ROOM, default_qpos, gains, joint_inertia, movable, room_to_lift
 
-HOME_NAMES = ("home", "stand", "default", "init", "standing", "ready")
-"""keyframe names (case-insensitive, as prefixes) taken as the default pose"""
 _FOOT_BAND = 0.25
 """a leaf is a foot if its lowest point is within this fraction of the trunk's height of the lowest point"""
-LIFT_ROOM = 0.35
-"""the least room a lifting joint's default pose keeps before the limit its lift runs into [rad] (the
-default swing amplitude, ActionCfg.amplitude)"""
-MIN_PD_BANDWIDTH = 30.0
-"""a derived PD gain's least natural frequency √(kp / I) [rad/s]; the Go1, A1 and Aliengo files get 36-92
-from the static-load rule already, the Ant 2.5 (its joints then barely follow a 2 Hz gait)"""
-MIN_PD_DAMPING = 0.5
-"""a derived kd's least damping ratio kd / (2 √(kp I))"""
 _SIDE = {2: ("L", "R"), 4: ("FL", "FR", "RL", "RR"), 6: ("FL", "FR", "ML", "MR", "RL", "RR")}
 
 
@@ -131,7 +122,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
             f"{path}: not a legged robot: no hinge or slide joint below the trunk could move a leg"
         )
 
-    qpos, home_note, from_key = _default_qpos(model)
+    qpos, home_note, from_key = default_qpos(model)
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
     data.qpos[3:7] = (1, 0, 0, 0)
@@ -155,7 +146,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
     pose = np.array(
         [o.default_pose.get(n, qpos[model.jnt_qposadr[j]]) for n, j in zip(jname, joints, strict=True)]
     )
-    kp, kd, tau = _gains(model, joints, static, _joint_inertia(model, qpos, joints), o, notes)
+    kp, kd, tau = gains(model, joints, static, joint_inertia(model, qpos, joints), o, notes)
     held_names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in held]
     held_kp = float(np.median(kp)) if len(kp) else 1.0
 
@@ -175,7 +166,7 @@ def detect(path: str | Path, overrides: Overrides | None = None, settle_s: float
 
     dirs = lifts()
     if not o.default_pose and not from_key:
-        roomy, moved = _room_to_lift(model, joints, pose, dirs)
+        roomy, moved = room_to_lift(model, joints, pose, dirs)
         if moved:
             pose = roomy
             home[qadr] = pose
@@ -272,7 +263,7 @@ class _Tree:
         self.below.remove(trunk)
         self.path_ok = set(self.below)
         self.movable = [
-            j for j in range(model.njnt) if _movable(model, j) and model.jnt_bodyid[j] in self.path_ok
+            j for j in range(model.njnt) if movable(model, j) and model.jnt_bodyid[j] in self.path_ok
         ]
         self.path: dict[int, list[int]] = {}
         """body → movable joints from the trunk down to it"""
@@ -378,117 +369,6 @@ def _leg_order(data, trunk: int, feet: list[int]) -> list[int]:
     for k in range(0, len(feet), 2):
         out.extend(sorted(by_x[k : k + 2], key=lambda i: -rel[i, 1]))
     return out
-
-
-def _default_qpos(model) -> tuple[np.ndarray, str, bool]:
-    """The default qpos, the note saying where it came from, and whether that was a keyframe."""
-    for k in range(model.nkey):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k) or ""
-        if name.lower().startswith(HOME_NAMES):
-            return model.key_qpos[k].copy(), f"default pose: keyframe {name!r}", True
-    q = model.qpos0.copy()
-    for j in range(model.njnt):
-        if model.jnt_limited[j] and _movable(model, j):
-            a = model.jnt_qposadr[j]
-            q[a] = np.clip(q[a], *model.jnt_range[j])
-    return (
-        q,
-        "default pose: no home/stand/default keyframe; the reference pose, clipped into the joint ranges",
-        False,
-    )
-
-
-def _room_to_lift(
-    model, joints: list[int], pose: np.ndarray, dirs: list[float]
-) -> tuple[np.ndarray, list[int]]:
-    """`pose` with each lifting joint moved at least LIFT_ROOM·|lift| from the limit its lift runs into (not
-    past the range's middle), and which joints moved. A reference pose clipped into the ranges can sit on that
-    limit (the MuJoCo Ant's ankles at 30°), and the swing's lift then only presses on it."""
-    out, moved = pose.copy(), []
-    for i, (j, lift) in enumerate(zip(joints, dirs, strict=True)):
-        if not model.jnt_limited[j] or abs(lift) < 0.3:
-            continue
-        lo, hi = model.jnt_range[j]
-        need = min(LIFT_ROOM * abs(lift), (hi - lo) / 2)
-        if lift > 0 and hi - pose[i] < need - 1e-9:
-            out[i] = hi - need
-        elif lift < 0 and pose[i] - lo < need - 1e-9:
-            out[i] = lo + need
-        else:
-            continue
-        moved.append(i)
-    return out, moved
-
-
-def _joint_inertia(model, qpos: np.ndarray, joints: list[int]) -> np.ndarray:
-    """Each joint's own inertia at `qpos` [kg·m²]: its diagonal of the mass matrix, armature included."""
-    d = mujoco.MjData(model)
-    d.qpos[:] = qpos
-    mujoco.mj_forward(model, d)
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, d, full)
-    return np.diag(full)[model.jnt_dofadr[joints]]
-
-
-def _gains(model, joints: list[int], static: float, inertia: np.ndarray, o: Overrides, notes: list[str]):
-    kp, kd, tau, why = [], [], [], set()
-    raised = []
-    for j, inert in zip(joints, inertia, strict=True):
-        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-        acts = [
-            a
-            for a in range(model.nu)
-            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and model.actuator_trnid[a, 0] == j
-        ]
-        t, p, d = None, None, None
-        if acts:
-            a = acts[0]
-            gear = abs(float(model.actuator_gear[a, 0]))
-            if model.actuator_forcelimited[a]:
-                t = float(np.max(np.abs(model.actuator_forcerange[a])))
-            elif model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE and model.actuator_ctrllimited[a]:
-                t = (
-                    float(np.max(np.abs(model.actuator_ctrlrange[a])))
-                    * gear
-                    * float(model.actuator_gainprm[a, 0])
-                )
-            if (
-                model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_AFFINE
-                and model.actuator_biasprm[a, 1] < 0
-            ):
-                p, d = float(model.actuator_gainprm[a, 0]) * gear, -float(model.actuator_biasprm[a, 2]) * gear
-                why.add("position actuators: their own gains")
-            else:
-                why.add("motor actuators: replaced by PD position actuators")
-        else:
-            why.add("joints with no actuator: PD position actuators added")
-        if t is None and model.jnt_actfrclimited[j]:
-            t = float(np.max(np.abs(model.jnt_actfrcrange[j])))
-        if t is None:
-            t = 4.0 * static
-            why.add(f"no torque limit in the model: 4 × the static leg load = {t:.1f} N·m")
-        if p is None:
-            # the static-load rule alone leaves a light robot with heavy rotors (the MuJoCo Ant's armature
-            # is 1 kg·m² on a 0.9 kg body) a PD loop far slower than its gait: give each joint a bandwidth
-            p = min(t / 0.5, max(static / 0.2, inert * MIN_PD_BANDWIDTH**2))
-            d = max(p / 30.0, 2.0 * MIN_PD_DAMPING * np.sqrt(p * inert))
-            if p > static / 0.2 or d > p / 30.0:
-                raised.append(name)
-        kp.append(float(o.kp.get(name, p)))
-        kd.append(float(o.kd.get(name, d)))
-        tau.append(float(o.torque_limits.get(name, t)))
-    notes.extend(f"gains: {w}" for w in sorted(why))
-    if raised:
-        notes.append(
-            f"gains: raised against the joints' own inertia (armature included), for a PD bandwidth of "
-            f"{MIN_PD_BANDWIDTH:.0f} rad/s within the torque limit and damping ratio ≥ {MIN_PD_DAMPING}: "
-            + ", ".join(raised)
-        )
-    return kp, kd, tau
-
-
-def _movable(model, j: int) -> bool:
-    return int(model.jnt_type[j]) in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 def _lowest_point(model, data, body: int) -> float | None:
