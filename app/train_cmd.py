@@ -150,7 +150,7 @@ class Train(Task):
         from ..policies.methods import get_method
         from ..policies.train import Trainer, default_run_dir
         from ..robots import get_robot
-        from .lab.live import SHOWN_WORLDS, follow_training, record_session
+        from .lab.session import SHOWN_WORLDS, follow_training, record_session
 
         if sum(x is not None for x in (self.minutes, self.iterations, self.env_steps)) > 1:
             raise ValueError("give one of --minutes, --iterations or --env-steps")

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from leglab.app.lab.live import follow_training, record_session
 from leglab.app.lab.replay import ReplaySource
+from leglab.app.lab.session import follow_training, record_session
 from leglab.app.lab.viewer import Viewer, free_port
 from leglab.app.outputs.render import render_recording
 from leglab.core.config import ActionCfg, EnvCfg

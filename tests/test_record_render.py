@@ -192,7 +192,7 @@ def test_export_html_is_one_self_contained_page(recorded_run, tmp_path):
 
 def test_frames_round_trip_through_a_recording_field_by_field(tmp_path):
     """Everything a frame holds comes back: gaits, contacts, status, latents, rewards; and t-SNE snapshots."""
-    from leglab.app.lab.live import record_session
+    from leglab.app.lab.session import record_session
     from leglab.core.config import EnvCfg
     from leglab.core.env import VelocityEnv
     from leglab.core.frames import Embedding
@@ -258,7 +258,7 @@ def test_a_recording_with_an_unreadable_robot_is_a_clear_error(tmp_path, robot):
 def _recorded_env(tmp_path, steps: int, **kw):
     import torch
 
-    from leglab.app.lab.live import record_session
+    from leglab.app.lab.session import record_session
     from leglab.core.config import EnvCfg
     from leglab.core.env import VelocityEnv
 

@@ -50,7 +50,7 @@ def test_terrain_controls_send_the_selected_world_to_a_type_and_level(tmp_path):
 
 
 def test_a_recording_keeps_the_terrain_and_the_levels_for_replay_and_render(tmp_path):
-    from leglab.app.lab.live import record_session
+    from leglab.app.lab.session import record_session
     from leglab.app.outputs.render import render_recording
     from leglab.core.env import VelocityEnv
 

@@ -130,7 +130,7 @@ def train_sps(
     counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention).
     """
     from ...core.recording import fresh_session_path
-    from ..lab.live import SHOWN_WORLDS, follow_training, record_session
+    from ..lab.session import SHOWN_WORLDS, follow_training, record_session
 
     with tempfile.TemporaryDirectory() as d:
         trainer = Trainer(cfg, ppo or PPOCfg(), Path(d), quiet=True)

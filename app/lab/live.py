@@ -19,84 +19,28 @@ import torch
 from ...core.commands import Control, frame_values
 from ...core.config import EnvCfg
 from ...core.env import VelocityEnv
-from ...core.frames import Embedding, Frame, FrameStream, shown_worlds
+from ...core.frames import Embedding, Frame
 from ...core.playout import PlayoutBuffer
-from ...core.recording import Recorder, fresh_session_path
+from ...core.recording import fresh_session_path
 from ...core.terrain.levels import TERRAIN_LABELS, tile_values
 from ...policies.checkpoints import CheckpointError, list_checkpoints
 from ...policies.policy import LatentTap, Policy, load_policy, run_env_cfg
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import IterationStats, Trainer
 from ...robots import get_robot
+from .session import RECORD_MAX_GB, SHOWN_WORLDS, TRAIN_RECORD_HZ, follow_training, record_session
 from .source import Change, Status, clamped, training_fields, training_progress
-from .tsne import TsneWorker, vx_label
+from .tsne import TSNE_LABELS, TsneWorker, tsne_labels
 
 CHOICES_EVERY_S = 5.0
 """how often the checkpoint dropdown's choices are listed again [s]"""
-SHOWN_WORLDS = 16
-"""worlds a page shows and a session records, unless told otherwise"""
-TRAIN_RECORD_HZ = 10.0
-"""frames per simulated second a training session records by default (play sessions record every step):
-at every step, 16 worlds took about 31 KB per env step (149 MB for 200 iterations)"""
 DRAIN_EVERY_S = 0.02
 """during an update, the sim thread applies queued changes at most this often [s of wall clock]"""
 MAX_QUEUED = 256
 """changes waiting for the sim thread at most; a page flooding it is refused beyond this"""
-RECORD_MAX_GB = 2.0
-"""default cap on one session's recording on disk [GB]"""
 DRIVE_RELEASE_S = 1.5
 """a driving page repeats its stick every 0.5 s; after this long without a word its world slows to a stop
 [s of wall clock] (a closed tab or a lost connection never sends the key's release)"""
-
-
-def record_session(
-    env: VelocityEnv,
-    path: Path | None,
-    num_shown: int,
-    config_text: str,
-    rate_hz: float | None = None,
-    max_gb: float | None = None,
-) -> tuple[FrameStream, Recorder | None]:
-    """A frame stream of the first `num_shown` worlds on `env`, and a recorder of it at `path` (if given),
-    keeping `rate_hz` frames per simulated second (None: every step) and at most `max_gb` on disk."""
-    stream = FrameStream(shown_worlds(num_shown, env.num_envs))
-    env.step_listeners.append(stream)
-    recorder = None
-    if path is not None:
-        recorder = Recorder(
-            path,
-            env.sim.model,
-            env.robot,
-            stream.worlds,
-            env.gait_names,
-            config_text,
-            rate_hz=rate_hz,
-            max_bytes=None if max_gb is None else max_gb * 1e9,
-            terrain=env.terrain_spec(),
-            grid=env.grid,
-        )
-        stream.add_sink(recorder)
-    return stream, recorder
-
-
-def follow_training(trainer: Trainer, stream: FrameStream, recorder: Recorder | None) -> None:
-    """After each iteration, the stream's frames carry the new status and the recorder logs its metrics."""
-
-    def on_iteration(s: IterationStats) -> None:
-        stream.iteration = s.iteration
-        stream.status = s.as_status()
-        if recorder is not None:
-            recorder.log_iteration(
-                s.iteration,
-                {
-                    "mean_reward": s.mean_reward,
-                    "mean_episode_length": s.mean_episode_length,
-                    "steps_per_s": s.steps_per_s,
-                },
-            )
-
-    trainer.listeners.append(on_iteration)
-    stream.latent_source = lambda: trainer.latents.latest
 
 
 def drain_in_layers(net: torch.nn.Module, drain) -> None:
@@ -112,26 +56,6 @@ def drain_in_layers(net: torch.nn.Module, drain) -> None:
     for m in net.modules():
         if next(m.children(), None) is None and next(m.parameters(recurse=False), None) is not None:
             m.register_forward_hook(after_forward)
-
-
-TSNE_LABELS = ("auto", "gait", "command", "terrain", "level")
-"""what the t-SNE panel's points are labelled by; auto: the gait for a gait-conditioned policy, else vx"""
-
-
-def tsne_labels(env: VelocityEnv, ids: np.ndarray, by: str) -> list[str]:
-    """One label per world of `ids`: its gait, vx command, terrain type or terrain level."""
-    if by == "auto":
-        by = "gait" if env.cfg.commands.gaits else "command"
-    if by == "gait":
-        return [env.gait_names[i] for i in env.command.gait_idx[ids]]
-    if by in ("terrain", "level"):
-        tiles = env.ground.tiles_of(ids)
-        if tiles is None:  # a preset: one ground for every world
-            return [env.cfg.terrain] * len(ids)
-        if by == "level":
-            return [f"level {r}" for r in tiles[:, 0]]
-        return [env.grid.columns[c] for c in tiles[:, 1]]
-    return [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
 
 
 class Lab:

@@ -5,10 +5,14 @@ from __future__ import annotations
 import threading
 from collections import deque
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ...core.frames import Embedding
+
+if TYPE_CHECKING:
+    from ...core.env import VelocityEnv
 
 
 def embed(latents: np.ndarray, labels: list[str], seed: int = 0) -> Embedding:
@@ -67,3 +71,23 @@ class TsneWorker:
 def vx_label(vx: float) -> str:
     """Bin a commanded forward velocity for colouring: 'vx<-0.3', 'vx~0', 'vx>0.3'."""
     return "vx<-0.3" if vx < -0.3 else ("vx>0.3" if vx > 0.3 else "vx~0")
+
+
+TSNE_LABELS = ("auto", "gait", "command", "terrain", "level")
+"""what the t-SNE panel's points are labelled by; auto: the gait for a gait-conditioned policy, else vx"""
+
+
+def tsne_labels(env: VelocityEnv, ids: np.ndarray, by: str) -> list[str]:
+    """One label per world of `ids`: its gait, vx command, terrain type or terrain level."""
+    if by == "auto":
+        by = "gait" if env.cfg.commands.gaits else "command"
+    if by == "gait":
+        return [env.gait_names[i] for i in env.command.gait_idx[ids]]
+    if by in ("terrain", "level"):
+        tiles = env.ground.tiles_of(ids)
+        if tiles is None:  # a preset: one ground for every world
+            return [env.cfg.terrain] * len(ids)
+        if by == "level":
+            return [f"level {r}" for r in tiles[:, 0]]
+        return [env.grid.columns[c] for c in tiles[:, 1]]
+    return [vx_label(float(v)) for v in env.command.cmd[ids, 0]]
