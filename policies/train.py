@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import statistics
 import sys
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -17,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import torch
 from rsl_rl.runners import DistillationRunner, OnPolicyRunner
-from rsl_rl.utils import logger as rsl_logger
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
@@ -25,59 +21,11 @@ from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, s
 from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
+from .quiet import NullWriter, reason, silenced, warn
 
 
 class _BudgetReached(Exception):
     pass
-
-
-# rsl_rl's logger prints a block per iteration and we print our own progress line instead. Silencing its
-# module's print, rather than swapping sys.stdout, leaves other threads' output (and pytest's capture) alone:
-# the lab trains in a thread while commands run in the main one.
-rsl_logger.print = lambda *args, **kwargs: None
-_QUIET = threading.Lock()
-_excepthook = threading.excepthook
-
-
-def _quiet_tensorboard_thread(args) -> None:
-    """tensorboard's writer thread dies on a full disk with a traceback; say it in one line instead (the
-    training thread then stops logging to it, see `_hook_logger`)."""
-    tb, files = args.exc_traceback, []
-    while tb is not None:
-        files.append(tb.tb_frame.f_code.co_filename)
-        tb = tb.tb_next
-    if issubclass(args.exc_type, OSError) and any("tensorboard" in f for f in files):
-        print(f"warning: tensorboard events not written ({args.exc_value})", file=sys.stderr, flush=True)
-        return
-    _excepthook(args)
-
-
-threading.excepthook = _quiet_tensorboard_thread
-
-
-@contextlib.contextmanager
-def _quiet():
-    """Swallow rsl_rl's printouts. sys.stdout is one global: two trainers (the lab's thread and a command in
-    the main thread) that swapped it at once could each restore the other's stand-in, leaving a closed
-    stream as sys.stdout, so the swaps take turns."""
-    with _QUIET, contextlib.redirect_stdout(io.StringIO()):
-        yield
-
-
-class _NullWriter:
-    """Stands in for a tensorboard writer that failed: every call does nothing."""
-
-    def __getattr__(self, name):
-        return lambda *args, **kwargs: None
-
-
-def warn(msg: str) -> None:
-    print(f"warning: {msg}", file=sys.stderr, flush=True)
-
-
-def reason(e: OSError) -> str:
-    """What went wrong with a write, briefly ("No space left on device")."""
-    return str(e.strerror or e)
 
 
 class LeglabRunner(OnPolicyRunner):
@@ -182,7 +130,7 @@ class Trainer:
 
             _, teacher_ppo, teacher_ckpt = teacher_run(teacher)
             runner_cls, train_cfg = LeglabDistillationRunner, distillation_cfg(ppo, teacher_ppo)
-        with _quiet():
+        with silenced():
             self.runner = runner_cls(self.env, train_cfg, log_dir=str(self.run_dir), device="cpu")
         if teacher is not None:
             try:
@@ -302,7 +250,7 @@ class Trainer:
             except OSError as e:  # tensorboard on a full disk: training goes on without it
                 warn(f"tensorboard logging stopped ({reason(e)}); training goes on")
                 # not None: rsl_rl only saves checkpoints while it has a writer
-                logger.writer = _NullWriter()
+                logger.writer = NullWriter()
                 original(learn_time=learn_time, **args, **kw)
             self._after_iteration(it, collect_time, learn_time, logger, kw.get("loss_dict") or {})
 
