@@ -3,7 +3,7 @@ import json
 import pytest
 
 from leglab.app.cli import main
-from leglab.app.outputs.report import AMPLITUDES, PERIODS, TEST_TERRAINS
+from leglab.app.outputs.report_plan import AMPLITUDES, PERIODS, TEST_TERRAINS
 
 pytestmark = pytest.mark.slow
 

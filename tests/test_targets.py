@@ -1,6 +1,6 @@
 """The report's two targets on hand-made learning curves: speed alone, and the gait at the speed."""
 
-from leglab.app.outputs.report import ReportPlan, plan_runs
+from leglab.app.outputs.report_plan import ReportPlan, plan_runs
 from leglab.app.outputs.targets import compare, meets_gait, steps_to_target, why_not_faster
 
 
