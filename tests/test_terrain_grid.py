@@ -217,10 +217,8 @@ def test_stepping_stones_open_the_gap_asked_for_in_the_default_heightfield(level
     xs = np.arange(platform - 0.1, platform + 2 * (stone + gap), 0.002)
     z = np.array([ray_down(m, d, x, 0.013) for x in xs])
     low = z < -T.STONE_PIT_M / 2  # deeper than half the pit: a foot falls in
-    starts, stops = (
-        np.flatnonzero(np.diff(low.astype(int)) == 1),
-        np.flatnonzero(np.diff(low.astype(int)) == -1),
-    )
+    edges = np.diff(low.astype(int))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     widths = (stops - starts) * 0.002
     assert len(widths) == 2, widths  # the gap after the platform, then after the first ring
     assert np.all(widths > gap - 2 * g.cfg.fine_cell_m - 0.003) and np.all(widths < gap + 0.003), widths

@@ -117,8 +117,9 @@ class FineField:
     """along x"""
 
 
-def _raise(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray, box: np.ndarray, grow: float) -> None:
-    """Lift the vertices of `heights` (at `xs` × `ys`) within `grow` [m] of a box's footprint to its top."""
+def _raise(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray, box, grow: float) -> None:
+    """Lift the vertices of `heights` (at `xs` × `ys`) within `grow` [m] of a box's footprint to its top; `box`
+    is (centre x, centre y, bottom z, top z, half x, half y) [m]."""
     bx, by, _, hi, hx, hy = box
     i0, i1 = np.searchsorted(ys, [by - hy - grow, by + hy + grow])
     j0, j1 = np.searchsorted(xs, [bx - hx - grow, bx + hx + grow])
@@ -176,20 +177,21 @@ class TerrainGrid:
         """the tile each box belongs to"""
         self.centres = np.zeros((rows, cols, 3))
         """the start point at the centre of each tile (rows, cols, 3) [m]"""
+        runs = self._fine_runs()
+        fine_cols = {c for a, b in runs for c in range(a, b)}  # drawn by their fine heightfield below
         for r in range(rows):
             for c in range(cols):
-                tile_boxes = self._draw(r, c, self.xs, self.ys, self.heights)
-                boxes += tile_boxes
-                self.box_tiles += [(r, c)] * len(tile_boxes)
+                if c not in fine_cols:
+                    tile_boxes = self._draw(r, c, self.xs, self.ys, self.heights)
+                    boxes += tile_boxes
+                    self.box_tiles += [(r, c)] * len(tile_boxes)
         self.boxes = np.array(boxes, np.float64).reshape(-1, 6)
         """(k, 6): centre x, centre y, bottom z, top z, half x, half y [m]"""
-        runs = self._fine_runs()
-        fine = np.array([any(a <= c < b for a, b in runs) for _, c in self.box_tiles], bool).reshape(-1)
         if not cfg.boxes:
             # drawn into the heightfield, a box covers the vertices within half a cell of it: a gap narrower
             # than a cell closes instead of becoming a trench a cell wide on each side
-            for k in np.flatnonzero(~fine):
-                _raise(self.xs, self.ys, self.heights, self.boxes[k], cell / 2 - 1e-9)
+            for box in self.boxes:
+                _raise(self.xs, self.ys, self.heights, box, cell / 2 - 1e-9)
         self.surface = self.heights.copy()
         """the ground's top at every vertex, boxes and fine heightfields included (ny, nx) [m]"""
         if cfg.boxes:
@@ -250,7 +252,7 @@ class TerrainGrid:
         for r in range(rows):
             for c in range(first, stop):
                 for box in self._draw(r, c, xs, ys, heights):
-                    _raise(xs, ys, heights, np.array(box), f / 2 - 1e-9)
+                    _raise(xs, ys, heights, box, f / 2 - 1e-9)
         step = int(round(cfg.cell_m / f))
         i0, j0 = np.searchsorted(self.ys, y0 - 1e-9), np.searchsorted(self.xs, x0 - 1e-9)
         n_i, n_j = (len(ys) - 1) // step + 1, (len(xs) - 1) // step + 1
