@@ -241,6 +241,20 @@ def test_a_ball_falls_into_a_stones_gap_and_rests_on_a_stone():
     assert ends[0] < -0.3 and ends[1] == pytest.approx(0.05, abs=0.01)
 
 
+def test_a_fine_heightfield_leaves_the_next_columns_ground_as_it_drew_it():
+    # rough's edge vertices are random bumps, not 0: the stones' fine field must stop where rough's tiles start
+    cfg = GridCfg(rows=2, cols=2, proportions={"stones": 1, "rough": 1}, tile_m=4.0, border_m=1.0)
+    levels = np.repeat(np.arange(2)[:, None], 2, axis=1)
+    fine, coarse = (
+        TerrainGrid(GridCfg(**(vars(cfg) | kw)), ["stones", "rough"], levels, 2)
+        for kw in ({}, {"fine_types": ()})
+    )
+    rough = slice(np.searchsorted(fine.ys, coarse.centres[0, 1, 1] - 2.0 - 1e-9), None)
+    assert np.abs(coarse.heights[rough, :]).max() > 0.01
+    np.testing.assert_array_equal(fine.heights[rough, :], coarse.heights[rough, :])
+    np.testing.assert_array_equal(fine.surface[rough, :], coarse.surface[rough, :])
+
+
 def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():
     blind = VelocityEnv(EnvCfg(num_envs=1, terrain="stairs_up", terrain_level=9))
     assert "height_map" not in blind.actor_obs.slices

@@ -112,7 +112,7 @@ class FineField:
     step: int
     """fine cells per coarse cell"""
     rows: slice
-    """the coarse vertices it covers, along y"""
+    """the coarse vertices its tiles own, along y"""
     cols: slice
     """along x"""
 
@@ -202,10 +202,13 @@ class TerrainGrid:
         self.fine = [self._fine_block(a, b) for a, b in runs]
         """the finer heightfields of the `fine_types`' columns"""
         for f in self.fine:
-            coarse = f.heights[:: f.step, :: f.step]
+            coarse = f.heights[:: f.step, :: f.step][
+                : f.rows.stop - f.rows.start, : f.cols.stop - f.cols.start
+            ]
             self.surface[f.rows, f.cols] = self.heights[f.rows, f.cols] = coarse
-            # the coarse field sinks under the fine one, but for its outline, where it meets the neighbours
-            inner = slice(f.rows.start + 1, f.rows.stop - 1), slice(f.cols.start + 1, f.cols.stop - 1)
+            # the coarse field sinks under the fine one, but for its first vertices, where it meets the neighbours
+            # (past its last ones the next tile's own vertices begin)
+            inner = slice(f.rows.start + 1, f.rows.stop), slice(f.cols.start + 1, f.cols.stop)
             self.heights[inner] = f.heights.min() - 0.05
         self.centres[..., 2] = self.height_at(self.centres[..., :2].reshape(-1, 2)).reshape(rows, cols)
 
@@ -255,7 +258,8 @@ class TerrainGrid:
                     _raise(xs, ys, heights, box, f / 2 - 1e-9)
         step = int(round(cfg.cell_m / f))
         i0, j0 = np.searchsorted(self.ys, y0 - 1e-9), np.searchsorted(self.xs, x0 - 1e-9)
-        n_i, n_j = (len(ys) - 1) // step + 1, (len(xs) - 1) // step + 1
+        # the coarse vertices its tiles own: its far edge is the next tile's (or the border's) first vertex
+        n_i, n_j = (len(ys) - 1) // step, (len(xs) - 1) // step
         return FineField(heights, xs, ys, step, slice(i0, i0 + n_i), slice(j0, j0 + n_j))
 
     @staticmethod
