@@ -7,6 +7,7 @@ from pathlib import Path
 
 import torch
 
+from ..policies.checkpoints import TORCH_IO_LOCK
 from .metadata import deploy_metadata, write_metadata
 
 
@@ -19,7 +20,7 @@ def export_onnx(
     path.parent.mkdir(parents=True, exist_ok=True)
     module = actor.as_onnx(verbose=False).to("cpu").eval()
     tmp = path.with_suffix(".onnx.part")
-    with warnings.catch_warnings():
+    with TORCH_IO_LOCK, warnings.catch_warnings():
         # the TorchScript exporter takes ~1 s where torch.export's takes ~4 s and prints a page
         warnings.simplefilter("ignore")
         torch.onnx.export(

@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import json
 import re
+import threading
 from pathlib import Path
 
 import torch
 
 CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
+
+# Two labs in one process: one can export ONNX on its training thread while the other loads a checkpoint;
+# the TorchScript tracer and torch.load together segfaulted once in the soak test, so they take turns.
+TORCH_IO_LOCK = threading.RLock()
 
 
 class CheckpointError(RuntimeError):
@@ -35,7 +40,8 @@ def latest_checkpoint(run_dir: Path) -> Path:
 
 def load_checkpoint(path: Path) -> dict:
     try:
-        d = torch.load(path, map_location="cpu", weights_only=True)
+        with TORCH_IO_LOCK:
+            d = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
         raise CheckpointError(
             f"checkpoint {path} is corrupt or not a leglab checkpoint ({type(e).__name__}: {e})"
