@@ -15,7 +15,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from ..robots import get_robot
-from . import gaits, imitation
+from . import gaits, imitation, sensing
 from .commands import VelocityCommand
 from .config import EnvCfg
 from .ground import Ground
@@ -446,37 +446,13 @@ class VelocityEnv(VecEnv):
             heading_target=self.heading_target,
             friction=self.friction,
             dr_params=self.dr.privileged() if self.dr is not None else None,
-            height_scan=self._height_scan() if self.cfg.height_scan else None,
-            height_map=self._height_map() if self.cfg.height_map else None,
+            height_scan=sensing.height_scan(self.grid, self.yaw, self.site_xpos[:, self.foot_site_ids])
+            if self.cfg.height_scan
+            else None,
+            height_map=sensing.height_map(self.grid, self.yaw, self.sim.qpos[:, :3], self.robot.base_height)
+            if self.cfg.height_map
+            else None,
         )
-
-    SCAN_OFFSETS = np.array([[0.0, 0.0], [0.1, 0.0], [-0.1, 0.0], [0.0, 0.1], [0.0, -0.1]])
-    """the height scan's points around each foot, in the trunk's heading frame [m]"""
-
-    def _ground_around(self, origins: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-        """The ground's height (N, K, P) [m] at `offsets` (P, 2), turned into each trunk's heading frame,
-        around each world's `origins` (N, K, 2); 0 off a grid."""
-        c, s = np.cos(self.yaw)[:, None], np.sin(self.yaw)[:, None]
-        dx, dy = offsets[:, 0], offsets[:, 1]
-        turned = np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)  # (N, P, 2)
-        points = origins[:, :, None] + turned[:, None]  # (N, K, P, 2)
-        return self.grid.height_at(points) if self.grid is not None else np.zeros(points.shape[:-1])
-
-    def _height_scan(self) -> np.ndarray:
-        feet = self.site_xpos[:, self.foot_site_ids]  # (N, F, 3)
-        ground = self._ground_around(feet[..., :2], self.SCAN_OFFSETS)
-        return np.clip(feet[:, :, None, 2] - ground, -1.0, 1.0).reshape(len(feet), -1).astype(np.float32)
-
-    MAP_OFFSETS = np.stack(
-        np.meshgrid(np.linspace(-0.5, 0.8, 14), np.linspace(-0.4, 0.4, 9), indexing="ij"), axis=-1
-    ).reshape(-1, 2)
-    """the height map's 14 × 9 points around the trunk (x-major), in its heading frame (x forward) [m]"""
-
-    def _height_map(self) -> np.ndarray:
-        trunk = self.sim.qpos[:, :3]
-        ground = self._ground_around(trunk[:, None, :2], self.MAP_OFFSETS)[:, 0]  # (N, P)
-        above = trunk[:, None, 2] - ground - self.robot.base_height
-        return np.clip(above, -1.0, 1.0).astype(np.float32)
 
     def _observations(self) -> TensorDict:
         clean = self.actor_obs.compute(self.state)

@@ -7,6 +7,7 @@ import torch
 
 from leglab.core.config import EnvCfg
 from leglab.core.env import VelocityEnv
+from leglab.core.sensing import MAP_OFFSETS
 from leglab.core.terrain import TYPES, GridCfg, TerrainGrid, check_terrain
 from leglab.core.terrain import types as T
 
@@ -255,11 +256,46 @@ def test_a_fine_heightfield_leaves_the_next_columns_ground_as_it_drew_it():
     np.testing.assert_array_equal(fine.surface[rough, :], coarse.surface[rough, :])
 
 
+@pytest.mark.parametrize("level", [0, 1, 3])
+def test_the_height_map_sees_every_narrow_stones_crack_that_the_surface_alone_misses(level):
+    # along the tile's centre line: every crack a foot could fall into (deeper than half the pit in the fine
+    # field) shows within half a coarse cell in `sensed`; `surface` reads only the vertices that fall in one
+    g = one_tile("stones", level)
+    f = g.fine[0]
+    row = np.argmin(np.abs(f.ys - g.centres[0, 0, 1]))
+    deep = f.heights[row] < -T.STONE_PIT_M / 2
+    starts = np.flatnonzero(np.diff(deep.astype(int)) == 1) + 1
+    stops = np.flatnonzero(np.diff(deep.astype(int)) == -1) + 1
+    cracks = [(f.xs[a], f.xs[b - 1]) for a, b in zip(starts, stops, strict=True)]
+    assert len(cracks) >= 6, cracks
+    centre = np.full(len(g.xs), g.centres[0, 0, 1])
+    xy = np.stack([g.xs, centre], axis=-1)
+    sensed, surface = g.height_at(xy, sensed=True), g.height_at(xy)
+    cell = g.cfg.cell_m
+
+    def seen(z, lo, hi):
+        near = (g.xs >= lo - cell / 2 - 1e-9) & (g.xs <= hi + cell / 2 + 1e-9)
+        return bool((z[near] < -T.STONE_PIT_M / 2).any())
+
+    assert all(seen(sensed, lo, hi) for lo, hi in cracks)
+    if level == 0:  # 5 cm cracks: most lie between two vertices (from level 3, 0.17 m, each holds one)
+        assert sum(seen(surface, lo, hi) for lo, hi in cracks) < len(cracks) / 2
+    # on the stones themselves, away from any crack, the map reads the stones' top
+    dist = np.min([np.maximum.reduce([lo - g.xs, g.xs - hi, 0 * g.xs]) for lo, hi in cracks], axis=0)
+    on = (dist > cell) & (np.abs(g.xs - g.centres[0, 0, 0]) < g.cfg.tile_m / 2 - cell)
+    assert np.abs(sensed[on]).max() < 1e-9
+    # off, the height map reads the surface
+    off = TerrainGrid(
+        GridCfg(**(vars(g.cfg) | {"sense_min": False})), ["stones"], np.full((1, 1), level), g.num_levels
+    )
+    np.testing.assert_array_equal(off.sensed, off.surface)
+
+
 def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():
     blind = VelocityEnv(EnvCfg(num_envs=1, terrain="stairs_up", terrain_level=9))
     assert "height_map" not in blind.actor_obs.slices
     env = VelocityEnv(EnvCfg(num_envs=2, terrain="stairs_up", terrain_level=9, height_map=True))
-    assert env.actor_obs.dim == blind.actor_obs.dim + len(env.MAP_OFFSETS)
+    assert env.actor_obs.dim == blind.actor_obs.dim + len(MAP_OFFSETS)
     qpos, qvel = env.sim.qpos.copy(), env.sim.qvel.copy()
     # both trunks on the first tread beyond the platform's edge, world 0 facing +x, world 1 facing +y
     qpos[:, 0] += T.PLATFORM_HALF_M + 0.5
@@ -268,9 +304,9 @@ def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():
     env.sim.set_state(np.arange(2), qpos, qvel)
     seen = env.observe_now()["actor"][:, env.actor_obs.slice("height_map")].numpy() / 5.0
     for w, (c, s) in enumerate(((1.0, 0.0), (0.0, 1.0))):
-        dx, dy = env.MAP_OFFSETS.T
+        dx, dy = MAP_OFFSETS.T
         points = qpos[w, :2] + np.stack([c * dx - s * dy, s * dx + c * dy], axis=-1)
-        ground = env.grid.height_at(points)
+        ground = env.grid.height_at(points, sensed=True)
         expect = np.clip(qpos[w, 2] - ground - env.robot.base_height, -1, 1)
         np.testing.assert_allclose(seen[w], expect, atol=1e-5)
     # world 0 looks up the stairs (+x): the treads ahead stand a step (0.2 m at level 9) above the ones behind

@@ -3,7 +3,8 @@
 Levels run along x (row r is level r), types along y, with a level border around the tiles. The whole grid
 is one heightfield that replaces the robot's floor, plus the boxes the sharp-edged types add; every world
 of the batch shares it and stands on its own tile (worlds of one batch never touch each other).
-`surface` is the same ground as a height map, for spawning, heights under the trunk and the page.
+`surface` is the same ground as a height map, for spawning, heights under the trunk and the page;
+`sensed` is what the policy's height map and scan read (a fine heightfield's cracks kept, see `sense_min`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from itertools import groupby
 
 import mujoco
 import numpy as np
+from scipy.ndimage import minimum_filter
 
 from .types import PLATFORM_HALF_M, TYPES, check_type
 
@@ -58,6 +60,10 @@ class GridCfg:
     costs a foot only the cells under it, where boxes for the stones alone cost the grid's physics 40 %"""
     fine_cell_m: float = 0.025
     """resolution of the `fine_types`' heightfield [m]"""
+    sense_min: bool = True
+    """the height map and scan read, at each vertex of a fine heightfield, its lowest point within half a
+    cell: a stepping stones' crack narrower than a cell shows at its nearest vertex, where reading the
+    vertex alone sees one only when a vertex falls into it (off: the vertex's own height, as `surface`)"""
 
     def validate(self, robot_length_m: float = 0.0) -> None:
         """A one-line ValueError naming the field that makes the grid unbuildable."""
@@ -210,6 +216,13 @@ class TerrainGrid:
             # (past its last ones the next tile's own vertices begin)
             inner = slice(f.rows.start + 1, f.rows.stop), slice(f.cols.start + 1, f.cols.stop)
             self.heights[inner] = f.heights.min() - 0.05
+        self.sensed = self.surface.copy()
+        """the ground as the policy's height map and scan read it (ny, nx) [m]: `surface`, but at a fine
+        heightfield's vertices its lowest point within half a coarse cell (with `cfg.sense_min`)"""
+        if cfg.sense_min:
+            for f in self.fine:
+                low = minimum_filter(f.heights, size=f.step + 1, mode="nearest")[:: f.step, :: f.step]
+                self.sensed[f.rows, f.cols] = low[: f.rows.stop - f.rows.start, : f.cols.stop - f.cols.start]
         self.centres[..., 2] = self.height_at(self.centres[..., :2].reshape(-1, 2)).reshape(rows, cols)
 
     def _origin(self, r: int, c: int) -> tuple[float, float]:
@@ -277,15 +290,16 @@ class TerrainGrid:
             raise ValueError(f"terrain level must be in 0..{cfg.rows - 1}, got {level}")
         return TerrainGrid(cfg, [kind] * tiles, np.full((tiles, tiles), level), cfg.rows)
 
-    def height_at(self, xy: np.ndarray) -> np.ndarray:
-        """The ground's top under points (..., 2) [m] (nearest vertex); 0 off the grid."""
+    def height_at(self, xy: np.ndarray, sensed: bool = False) -> np.ndarray:
+        """The ground's top under points (..., 2) [m] (nearest vertex; `sensed`: as the policy's height map
+        reads it); 0 off the grid."""
         xy = np.asarray(xy, np.float64)
         cell = self.cfg.cell_m
         j = np.rint((xy[..., 0] + self.size[0] / 2) / cell).astype(np.int64)
         i = np.rint((xy[..., 1] + self.size[1] / 2) / cell).astype(np.int64)
         inside = (i >= 0) & (i < len(self.ys)) & (j >= 0) & (j < len(self.xs))
         out = np.zeros(xy.shape[:-1])
-        out[inside] = self.surface[i[inside], j[inside]]
+        out[inside] = (self.sensed if sensed else self.surface)[i[inside], j[inside]]
         return out
 
     def on_grid(self, xy: np.ndarray) -> np.ndarray:
@@ -327,12 +341,13 @@ class TerrainGrid:
         self, row: int, col: int, cell: float = 0.2, margin: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
         """A triangle mesh of a tile's surface (vertices (n, 3) [m], faces (m, 3)) sampled every `cell` [m],
-        `margin` [m] beyond its edges: what the page and a recording draw of the ground."""
+        `margin` [m] beyond its edges: what the page and a recording draw of the ground. It reads `sensed`,
+        so a stepping stones' crack narrower than `cell` is drawn (wider than it is) rather than lost."""
         cx, cy = self.centres[row, col, :2]
         half = self.cfg.tile_m / 2 + margin
         ticks = np.arange(-half, half + 1e-9, max(cell, self.cfg.cell_m))
         x, y = np.meshgrid(cx + ticks, cy + ticks)
-        z = self.height_at(np.stack([x, y], axis=-1))
+        z = self.height_at(np.stack([x, y], axis=-1), sensed=True)
         n = len(ticks)
         verts = np.stack([x, y, z], axis=-1).reshape(-1, 3)
         i = np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]
