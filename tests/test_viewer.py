@@ -8,6 +8,7 @@ import pytest
 
 from leglab.app.lab.clients import ClientState
 from leglab.app.lab.live import Lab
+from leglab.app.lab.page import add_control
 from leglab.app.lab.source import Change, clamped
 from leglab.app.lab.viewer import Viewer, free_port
 from leglab.core.commands import COMMAND_LABELS
@@ -58,7 +59,7 @@ def test_a_pages_change_reaches_the_source_and_the_servers_own_writes_do_not(vie
     # the controls built on the server's shared GUI: the same handles and callbacks a page's GUI gets
     st = ClientState(client=SimpleNamespace(gui=viewer.server.gui, add_notification=lambda *a, **k: None))
     controls = {c.label: c for c in lab.controls()}
-    vx, speed = (viewer._add_control(st, controls[label]) for label in ("vx", "speed"))
+    vx, speed = (add_control(viewer, st, controls[label]) for label in ("vx", "speed"))
     st.handles["vx"] = vx
     page = SimpleNamespace(client=object())  # an event from a page carries its client
 

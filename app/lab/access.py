@@ -2,7 +2,7 @@
 
 The token is typed into the page's `token` field rather than carried in the URL: viser's client opens its
 websocket without the page's query string and its server exposes no handshake hook, so a URL token could
-not be checked on the server. Every change is checked on the server (`Viewer._send`), so a page that
+not be checked on the server. Every change is checked on the server (`Viewer.send`), so a page that
 re-enables a greyed control, or a client that crafts its own messages, changes nothing without rights.
 """
 

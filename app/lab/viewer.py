@@ -14,7 +14,6 @@ import threading
 import time
 import warnings
 from collections import deque
-from dataclasses import replace
 
 import numpy as np
 import viser
@@ -26,15 +25,14 @@ from ...core.frames import Frame, Kinematics, display_offsets
 from .access import Access
 from .clients import (
     CAMERA_SETTLE_S,
-    DRIVE_HINT,
     ClientState,
-    drive_script_html,
     follow_camera,
     release_freed_memory,
 )
 from .display import display_model, setup_scene
-from .panels import Plots, PlotSeries, StatusPanel, TsnePanel
-from .source import Change, FrameSource, clamped
+from .page import build_page
+from .panels import PlotSeries, TsnePanel
+from .source import Change, FrameSource
 from .terrain_view import TerrainView, curriculum_figure
 
 # a page can close between our snapshot of the clients and our message to it; viser warns, nothing breaks
@@ -161,7 +159,7 @@ class Viewer:
         except Exception:
             return  # the page left at once
         try:
-            self._build_gui(st)
+            build_page(self, st)
             built = True
         except Exception:  # a page that leaves while its GUI is built
             built = False
@@ -180,102 +178,8 @@ class Viewer:
             self.tsne.drop(client.client_id)
         release_freed_memory()
 
-    def _build_gui(self, st: ClientState) -> None:
-        gui, h = st.client.gui, st.handles
-        controls = self.source.controls()
-        folders = list(dict.fromkeys(c.folder for c in controls))
-        first, rest = folders[0], [f for f in folders[1:] if f not in ("Training", "t-SNE")]
-        for name in (first, *rest, "Training"):
-            with gui.add_folder(name):
-                if name == first:
-                    self._add_access_controls(st)
-                if name == "Training":
-                    st.status = StatusPanel(gui)
-                    if getattr(self.source, "curriculum", lambda: None)() is not None:
-                        st.curriculum = gui.add_plotly(curriculum_figure({}, [], []), aspect=1.0)
-                for ctl in controls:
-                    if ctl.folder == name:
-                        h[ctl.label] = self._add_control(st, ctl)
-                        st.controls.append((ctl, h[ctl.label]))
-                if name == first:
-                    self._add_view_controls(st)
-        latent_title = getattr(self.source, "latent_title", None)  # a recording's source has none
-        st.plots = Plots(
-            gui, self.source.reward_names, self.source.robot, *([latent_title] if latent_title else [])
-        )
-        with gui.add_folder("t-SNE"):
-            for ctl in controls:
-                if ctl.folder == "t-SNE":
-                    h[ctl.label] = self._add_control(st, ctl)
-                    st.controls.append((ctl, h[ctl.label]))
-            self.tsne.build(gui, st.client.client_id)
-
-    def _add_access_controls(self, st: ClientState) -> None:
-        """A `token` field when changes need one; a line saying so when the lab is view-only."""
-        gui = st.client.gui
-        if self.access.view_only:
-            gui.add_text("access", "view only", disabled=True)
-        elif self.access.token is not None:
-            box = gui.add_text("token", "")
-
-            @box.on_update
-            def _(event) -> None:
-                if event.client is None or st.allowed:
-                    return
-                if self.access.accepts(box.value):
-                    st.allowed = True
-                    for ctl, handle in st.controls:
-                        handle.disabled = ctl.disabled
-                    st.client.add_notification(
-                        "token accepted", "this page may now change the lab", color="green"
-                    )
-                else:
-                    st.client.add_notification("wrong token", "this page can watch only", color="red")
-
-    def _add_control(self, st: ClientState, ctl: Control):
-        gui = st.client.gui
-        if not st.allowed and ctl.kind != "scope":
-            ctl = replace(ctl, disabled=True)  # greyed until the page is let in; the server checks anyway
-        if ctl.kind == "slider":
-            handle = gui.add_slider(
-                ctl.label, ctl.low, ctl.high, ctl.step, float(ctl.default), disabled=ctl.disabled
-            )
-        elif ctl.kind == "dropdown":
-            handle = gui.add_dropdown(
-                ctl.label, ctl.options, initial_value=str(ctl.default), disabled=ctl.disabled
-            )
-        elif ctl.kind in ("checkbox", "scope"):
-            handle = gui.add_checkbox(ctl.label, bool(ctl.default), disabled=ctl.disabled)
-        elif ctl.kind == "button":
-            handle = gui.add_button(ctl.label, disabled=ctl.disabled)
-            handle.on_click(lambda event: self._send(st, ctl, True))
-            return handle
-        elif ctl.kind == "number":
-            return gui.add_number(ctl.label, 0.0, step=ctl.step, disabled=True)
-        elif ctl.kind == "text":
-            return gui.add_text(ctl.label, "", disabled=True)
-        elif ctl.kind == "drive":
-            handle = gui.add_text(ctl.label, "", hint=DRIVE_HINT)
-            gui.add_markdown(DRIVE_HINT)
-            gui.add_html(drive_script_html())
-        else:
-            raise ValueError(f"unknown control kind {ctl.kind!r}")
-
-        def on_update(event) -> None:
-            # our own writes (a refresh, a new option list) carry no client: only a page's change is sent
-            if event.client is None and (ctl.refreshed or ctl.kind == "dropdown"):
-                return
-            if ctl.kind == "scope":
-                st.all_worlds = bool(handle.value)
-                return
-            if ctl.refreshed:
-                st.last_user_change = time.perf_counter()
-            self._send(st, ctl, handle.value)
-
-        handle.on_update(on_update)
-        return handle
-
-    def _send(self, st: ClientState, ctl: Control, value) -> None:
+    def send(self, st: ClientState, ctl: Control, value) -> None:
+        """Queue a page's change for the source (refused, with a notice, where the page has no rights)."""
         if not st.allowed:
             self.refused += 1
             why = "this lab is view only" if self.access.view_only else "type the lab's token first"
@@ -290,24 +194,6 @@ class Viewer:
                 st.client.add_notification(ctl.label, str(applied), color="green", auto_close_seconds=5)
 
         self.source.apply(Change(ctl.label, value, worlds, reply))
-
-    def _add_view_controls(self, st: ClientState) -> None:
-        """This page's `world` selector and `camera follow` toggle."""
-        gui, h = st.client.gui, st.handles
-        h["world"] = gui.add_slider(
-            "world", 0, max(self.num_shown - 1, 1), 1, 0, disabled=self.num_shown <= 1
-        )
-        h["camera follow"] = gui.add_checkbox("camera follow", True)
-
-        @h["world"].on_update
-        def _(_):
-            st.world = round(clamped(h["world"].value, 0, self.num_shown - 1, st.world))
-            st.synced.clear()  # the next panel tick shows the newly selected world's values
-            st.last_user_change = 0.0
-
-        @h["camera follow"].on_update
-        def _(_):
-            st.follow = bool(h["camera follow"].value)
 
     def starting_text(self) -> str:
         """What the source is doing, for a page that has no frame yet."""
