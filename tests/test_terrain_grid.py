@@ -289,6 +289,12 @@ def test_the_height_map_sees_every_narrow_stones_crack_that_the_surface_alone_mi
         GridCfg(**(vars(g.cfg) | {"sense_min": False})), ["stones"], np.full((1, 1), level), g.num_levels
     )
     np.testing.assert_array_equal(off.sensed, off.surface)
+    # the page (0.1 m) and a recording (0.2 m) draw the cracks too: reading the surface, level 0 drew none
+    for cell in (0.1, 0.2):
+        drawn, without = (grid.tile_mesh(0, 0, cell)[0][:, 2] < -T.STONE_PIT_M / 2 for grid in (g, off))
+        assert drawn.sum() > 1.5 * without.sum() and drawn.sum() > 0
+        if level == 0:
+            assert without.sum() == 0
 
 
 def test_a_perceptive_policy_sees_the_stairs_ahead_in_its_heading_frame():
