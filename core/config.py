@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from .commands import command_field
 from .randomization import DRCfg
@@ -126,6 +126,10 @@ class RewardCfg:
         }
     )
     """per-gait overrides of `weights` (how they were chosen: reports/gaits/NOTES.md)"""
+    grid_weights: dict[str, float] = field(default_factory=lambda: {"base_height_l2": -30.0})
+    """terms added to `weights` on the terrain grid (`terrain='grid'`): without a height term, the grid's
+    policy walked with its trunk at 0.17 m, 10 cm under its standing height, so 12 cm boxes and stair risers
+    hit the trunk and a foot slipping into a stones' crack took it under `min_height` (reports/terrain/NOTES.md)"""
     params: dict[str, dict[str, float]] = field(default_factory=dict)
     """per-term parameters over the defaults its function declares (e.g. {"track_lin_vel_xy_exp":
     {"sigma": 0.25}}: σ² of the tracking kernel [(m/s)²])"""
@@ -135,6 +139,10 @@ class RewardCfg:
     def for_gait(self, gait: str) -> dict[str, float]:
         """The reward weights a policy of `gait` trains with."""
         return self.weights | self.gait_weights.get(gait, {})
+
+    def on_grid(self) -> RewardCfg:
+        """These weights as the terrain grid trains with them: `grid_weights` added."""
+        return replace(self, weights=self.weights | self.grid_weights)
 
 
 def gait_label(gait: str, gaits: tuple[str, ...]) -> str:

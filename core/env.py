@@ -80,7 +80,8 @@ class VelocityEnv(VecEnv):
         )
         self.gyro_idx = self.sim.sensor("gyro")
         self.linvel_idx = self.sim.sensor("local_linvel")
-        self.reward_terms = build_terms(cfg.rewards, self.gait_names, self.dt)
+        rewards = cfg.rewards.on_grid() if cfg.terrain == GRID else cfg.rewards
+        self.reward_terms = build_terms(rewards, self.gait_names, self.dt)
         # the feet in the trunk frame cost a kinematics pass per step: only for the terms that read them
         self.needs_feet = any(t.name in imitation.READS_FEET for t in self.reward_terms)
         self.feet_table = (

@@ -59,6 +59,12 @@ def dof_acc_l2(s: TaskState) -> np.ndarray:
     return np.sum(np.square((s.dq - s.last_dq) / s.dt), axis=1)
 
 
+def base_height_l2(s: TaskState) -> np.ndarray:
+    """(h − h_stand)²: the trunk's height above the ground under the feet against its standing height [m²]
+    (seed 002's body-height term, as legged_gym's squared error)."""
+    return np.square(s.height - s.base_height)
+
+
 def collision(s: TaskState) -> np.ndarray:
     """Number of links (thighs) touching something."""
     return np.sum(s.undesired_contacts, axis=1).astype(np.float32)
@@ -96,6 +102,7 @@ TERMS: dict[str, Callable[..., np.ndarray]] = {
         torques_l2,
         dof_acc_l2,
         collision,
+        base_height_l2,
         gait_contact,
         swing_foot_force,
         stance_foot_speed,

@@ -162,6 +162,26 @@ def test_worlds_start_on_their_tiles_and_stand_there():
     assert env.unstable_count == 0 and env.ground.faults_total == 0
 
 
+def test_the_grid_trains_with_a_height_term_that_flat_ground_does_not():
+    from leglab.core import rewards
+    from leglab.core.state import TaskState
+
+    crouched = TaskState.blank(2, height=np.array([0.27, 0.17], np.float32), base_height=0.27)
+    term = rewards.get_term("base_height_l2")(crouched)
+    assert term[0] == pytest.approx(0.0) and term[1] == pytest.approx(0.01, rel=1e-3)
+    grid = VelocityEnv(EnvCfg(num_envs=4, terrain="grid", grid=GridCfg(cols=10)))
+    flat = VelocityEnv(EnvCfg(num_envs=4))
+    weight = {t.name: t.weights[0] for t in grid.reward_terms}["base_height_l2"]
+    assert weight == pytest.approx(EnvCfg().rewards.grid_weights["base_height_l2"] * grid.dt) and weight < 0
+    assert "base_height_l2" not in {t.name for t in flat.reward_terms}
+    # it reads the height above the tile, not above the origin: on a raised tile a standing trunk costs little
+    grid.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
+    for _ in range(25):
+        grid.step(torch.zeros(4, 12))
+    assert np.abs(grid.ground.origin[:, 2]).max() > 0.3
+    assert np.all(np.abs(grid.last_rewards["base_height_l2"]) < 0.01 * abs(weight))
+
+
 def test_a_world_that_falls_through_the_ground_resets_and_is_counted():
     env = VelocityEnv(EnvCfg(num_envs=4, terrain="stairs_down", terrain_level=5))
     env.command.hold({"vx": 0.0, "vy": 0.0, "yaw": 0.0})
