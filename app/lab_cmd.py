@@ -42,6 +42,9 @@ class Serve(Task):
     stream_cpu: float = 0.1
     """share of this machine's CPU (all cores) the pages' stream may use; beyond it the frame rate falls
     (to 8 Hz at worst) so that pages do not slow training; 1 = no bound"""
+    stream_in_thread: bool = False
+    """run the pages' stream in a thread of the lab's process instead of a process of its own (whose Python
+    work then shares the training's GIL)"""
 
     def __call__(self) -> None:
         from .lab.access import Access
@@ -68,6 +71,7 @@ class Serve(Task):
             Access.for_host(self.host, self.view_only, self.token),
             self.ppo_cfg(),
             self.stream_cpu,
+            not self.stream_in_thread,
         )
 
 

@@ -8,7 +8,8 @@ from pages import wait_until
 
 from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env, number_input
 from leglab.app.lab.live import Lab
-from leglab.app.lab.viewer import Viewer, free_port
+from leglab.app.lab.stream_process import StreamProcess
+from leglab.app.lab.viewer import free_port
 from leglab.core.commands import parse_drive
 from leglab.core.config import EnvCfg
 from leglab.policies.ppo_cfg import PPOCfg
@@ -66,7 +67,8 @@ def drive_page():
         lab = Lab(
             runs, train_cfg=EnvCfg(num_envs=8), num_shown=2, ppo=PPOCfg(num_steps_per_env=8), record=False
         )
-        viewer = Viewer(lab, port=free_port())
+        # the stream as `leglab serve` runs it, in a process of its own: keys and sticks cross to the sim
+        viewer = StreamProcess(lab, port=free_port())
         lab.start()
         viewer.start()
         ctx = browser.new_context(viewport={"width": 1100, "height": 700})

@@ -24,7 +24,9 @@ class _Phase:
     update_s: float = 0.0
 
 
-def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1) -> tuple[float, dict]:
+def viewer_train_sps(
+    cfg: EnvCfg, iterations: int, shown: int = 16, clients: int = 1, in_thread: bool = False
+) -> tuple[float, dict]:
     """train_sps with the browser lab streaming `shown` worlds to `clients` headless pages, and beside it
     (`viewer_alone_sps`) the same lab's training with its stream paused, the two alternating an iteration at
     a time: this machine's speed drifted by 15-25 % between the bench's stages, more than the stream costs.
@@ -33,11 +35,15 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     lab's process would bill the lab for the pages' work), and each picks its own world, so each gets its
     own plots and paths.
 
+    The stream runs as `leglab serve` runs it: in a process of its own (`in_thread`: a thread of the lab's
+    process, as `--stream-in-thread`).
+
     Where the stream's cost lands, per phase (streaming, and `viewer_alone_*` paused): the rollout's and the
     update's seconds per iteration, and the cores the lab's process used (`viewer_lab_cores`); beside them
     the cores the pages' own process used (`viewer_pages_cores`).
     """
     from ..lab.live import Lab
+    from ..lab.stream_process import StreamProcess
     from ..lab.viewer import Viewer, free_port
 
     ctx = multiprocessing.get_context("spawn")
@@ -45,7 +51,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
     now = [timed[False]]  # the phase the iteration running now counts to
     with tempfile.TemporaryDirectory() as d:
         lab = Lab(Path(d), train_cfg=cfg, num_shown=shown, record=False)
-        viewer = Viewer(lab, port=free_port())
+        viewer = (Viewer if in_thread else StreamProcess)(lab, port=free_port())
         viewer.start()
         ready, go, stop, out = ctx.Event(), ctx.Event(), ctx.Event(), ctx.Queue()
         pages = ctx.Process(
@@ -79,7 +85,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
                 if on:
                     frames += viewer.frames_shown - f0
                     cores += viewer.cpu_used * dt
-            registered = len(viewer.clients)
+            registered = len(viewer.clients) if in_thread else viewer.num_clients
             per_it = lab.trainer.ppo.num_steps_per_env * cfg.num_envs
         finally:
             viewer.streaming.set()
@@ -106,6 +112,7 @@ def viewer_train_sps(cfg: EnvCfg, iterations: int, shown: int = 16, clients: int
             "client_mb_per_s": received / 1e6 / wall / clients,
             "pages_alive": alive,
             "pages_registered": registered,
+            "viewer_stream": "thread" if in_thread else "process",
         }
         return sps[True], info
 

@@ -10,6 +10,7 @@ from ...core.config import EnvCfg
 from ...policies.ppo_cfg import PPOCfg
 from .access import Access
 from .live import Lab
+from .stream_process import StreamProcess
 from .viewer import STREAM_CPU_SHARE, Viewer, check_port
 
 
@@ -27,6 +28,7 @@ def serve(
     access: Access | None = None,
     ppo: PPOCfg | None = None,
     stream_cpu: float = STREAM_CPU_SHARE,
+    stream_process: bool = True,
 ) -> None:
     check_port(host, port)  # before minutes of setup, not after
     print("building the simulation…", flush=True)
@@ -42,7 +44,10 @@ def serve(
         ppo=ppo,
     )
     access = access or Access()
-    viewer = Viewer(lab, host=host, port=port, access=access, cpu_share=stream_cpu)
+    if stream_process:  # the pages' stream in a process of its own: it does not take the training's GIL
+        viewer = StreamProcess(lab, host=host, port=port, access=access, cpu_share=stream_cpu)
+    else:
+        viewer = Viewer(lab, host=host, port=port, access=access, cpu_share=stream_cpu)
     lab.start()
     viewer.start()
     what = (
