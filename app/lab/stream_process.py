@@ -4,8 +4,8 @@ The viewer (viser's server, every page's GUI, the robots' kinematics and each pa
 child process and reads the frame source through a pipe; the source (the Lab: training, play, the sim
 thread) stays in the lab's process. In one process the stream's Python work takes the training's GIL: a
 stand-in load of 0.17 cores cost training 14 % from a thread of the lab's process and 7 % from a process of
-its own (reports/lab/NOTES.md). The child's viewer is the same `Viewer`, over `RemoteSource`, a
-`FrameSource` whose every call is answered by the lab's process.
+its own (README, "eight pages on a training lab"). The child's viewer is the same `Viewer`, over
+`RemoteSource`, a `FrameSource` whose every call is answered by the lab's process.
 
 Both ends speak one request at a time over `calls` (the child's threads take turns on a lock). Changes
 from pages go one way on it, and what the source replies to them comes back on `replies`, whenever the
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+import signal
 import threading
 import time
 from collections import OrderedDict
@@ -259,6 +260,9 @@ def _child(info, host, port, access, cpu_share, calls, replies, streaming, stop,
     """The child's main: a viewer over the remote source, until `stop`."""
     from .viewer import Viewer
 
+    # Ctrl-C reaches the whole process group: the lab's process stops this one, after saving its run
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = multiprocessing.parent_process()
     try:
         viewer = Viewer(
             RemoteSource(info, calls, replies), host=host, port=port, access=access, cpu_share=cpu_share
@@ -269,7 +273,7 @@ def _child(info, host, port, access, cpu_share, calls, replies, streaming, stop,
     viewer.streaming = streaming
     viewer.start()
     ready.send(("ok", viewer.url))
-    while not stop.is_set():
+    while not stop.is_set() and (parent is None or parent.is_alive()):  # a killed lab leaves no stream
         time.sleep(STATS_S)
         stats[:] = [float(getattr(viewer, n)) for n in STATS[:3]] + [len(viewer.clients), viewer.errors]
     viewer.stop()
