@@ -195,8 +195,8 @@ class RemoteSource:
         self.paused.value = paused
         if frame is None:
             return None
-        if frame == SAME and key in self.frames:
-            return self.frames[key]
+        if isinstance(frame, str):  # SAME: the frame sampled last, which this end keeps
+            return self.frames.get(key)
         self.frames[key] = frame
         self.ids[id(frame)] = key
         while len(self.frames) > KEPT_FRAMES:
