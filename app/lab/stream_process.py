@@ -91,6 +91,8 @@ class SourceHost:
     def __init__(self, source, calls, replies):
         self.source, self.calls, self.replies = source, calls, replies
         self.frames: OrderedDict[int, Frame] = OrderedDict()
+        """recent frames sent, by the number they were sent under"""
+        self.sent = 0
         self.last: dict[str, object] = {}
         self.reply_lock = threading.Lock()
         self.thread = threading.Thread(target=self._serve, daemon=True, name="leglab-stream-host")
@@ -102,7 +104,11 @@ class SourceHost:
             except (EOFError, OSError):  # the child ended
                 return
             if name == "apply":
-                self._apply(*args)
+                try:
+                    self._apply(*args)
+                except Exception as e:  # a change the source could not take must not end the stream
+                    if args[-1] is not None:
+                        self._reply(args[-1], e)
                 continue
             try:
                 out = ("ok", self._answer(name, args))
@@ -120,10 +126,11 @@ class SourceHost:
             paused = src.paused.is_set()
             if frame is None:
                 return None, None, paused
-            key = id(frame)
             if frame is self.last.get("sample"):
-                return SAME, key, paused
+                return SAME, self.sent, paused
             self.last["sample"] = frame
+            self.sent += 1
+            key = self.sent
             self.frames[key] = frame
             while len(self.frames) > KEPT_FRAMES:
                 self.frames.popitem(last=False)
