@@ -3,6 +3,7 @@
 import contextlib
 import time
 
+from leglab.app.bench.client import PageClient
 from leglab.app.lab.viewer import Viewer, free_port
 
 
@@ -22,6 +23,19 @@ def page_on(browser, lab):
         ctx.close()
         lab.shutdown()
         viewer.stop()
+
+
+def pages_on_their_own_worlds(viewer, n: int) -> list[PageClient]:
+    """`n` headless pages on `viewer` (a `Viewer` or a `StreamProcess`), page i on world i: each registered
+    with the lab and receiving frames."""
+    pages = [PageClient(viewer.url) for _ in range(n)]
+    for i, page in enumerate(pages):
+        page.wait_for("world")
+        page.set_value("world", i)
+    wait_until(lambda: viewer.num_clients == n, 30, f"{n} pages registered")
+    counts = [p.frames for p in pages]
+    wait_until(lambda: all(p.frames > c + 5 for p, c in zip(pages, counts, strict=True)), 30, "frames")
+    return pages
 
 
 def wait_until(cond, timeout: float, what: str) -> None:

@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from pages import wait_until
+from pages import pages_on_their_own_worlds, wait_until
 
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.live import Lab
@@ -42,16 +42,10 @@ def test_eight_pages_each_get_frames_and_their_own_world_and_leaving_together_br
     lab.start()
     viewer.start()
     try:
-        pages = [PageClient(viewer.url) for _ in range(8)]
-        for i, page in enumerate(pages):
-            page.wait_for("world")
-            page.set_value("world", i)
-        wait_until(lambda: len(viewer.clients) == 8, 30, "eight pages registered")
+        pages = pages_on_their_own_worlds(viewer, 8)
         wait_until(
             lambda: sorted(st.world for st in viewer.clients.values()) == list(range(8)), 30, "own worlds"
         )
-        counts = [p.frames for p in pages]
-        wait_until(lambda: all(p.frames > c + 5 for p, c in zip(pages, counts, strict=True)), 30, "frames")
         # each page's own controls: page 3 steers its world, nobody else's
         world3 = int(lab.stream.worlds[3])
         pages[3].set_value("vx", 0.35)

@@ -4,7 +4,7 @@ replies cross the pipe, eight pages come and go together, and the lab's training
 import tempfile
 
 import pytest
-from pages import wait_until
+from pages import pages_on_their_own_worlds, wait_until
 
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.live import Lab
@@ -25,15 +25,7 @@ def test_eight_pages_on_a_stream_process_steer_their_own_worlds_and_hear_the_lab
         lab.start()
         stream.start()
         try:
-            pages = [PageClient(stream.url) for _ in range(8)]
-            for i, page in enumerate(pages):
-                page.wait_for("world")
-                page.set_value("world", i)
-            wait_until(lambda: stream.num_clients == 8, 30, "eight pages registered in the stream's process")
-            counts = [p.frames for p in pages]
-            wait_until(
-                lambda: all(p.frames > c + 5 for p, c in zip(pages, counts, strict=True)), 30, "frames"
-            )
+            pages = pages_on_their_own_worlds(stream, 8)  # registered in the stream's process
             # a page's change crosses to the sim thread, for its own world only, clamped there
             world3 = int(lab.stream.worlds[3])
             pages[3].set_value("vx", 7.5)

@@ -85,7 +85,7 @@ def viewer_train_sps(
                 if on:
                     frames += viewer.frames_shown - f0
                     cores += viewer.cpu_used * dt
-            registered = len(viewer.clients) if in_thread else viewer.num_clients
+            registered = viewer.num_clients
             per_it = lab.trainer.ppo.num_steps_per_env * cfg.num_envs
         finally:
             viewer.streaming.set()

@@ -33,7 +33,8 @@ SAME = "same"
 """a call's answer when the source returned the object it returned last time (a paused replay's frame, an
 unchanged t-SNE snapshot): the child reuses its copy, since the viewer compares them by identity"""
 KEPT_FRAMES = 512
-"""frames each end keeps by id, so the child names a frame it shows rather than sending it back"""
+"""frames each end keeps by the number they were sent under, so the child names a frame it shows rather
+than sending it back"""
 STATS = ("frames_shown", "cpu_used", "rate_now", "clients", "errors")
 """what the child's viewer reports to the lab's process, every STATS_S"""
 STATS_S = 0.25
@@ -60,7 +61,7 @@ class SharedFlag:
 
 @dataclass
 class FrameRef:
-    """A frame the lab's process sent, named by its id instead of sent back."""
+    """A frame the lab's process sent, named by the number it was sent under instead of sent back."""
 
     id: int
 
@@ -180,7 +181,7 @@ class RemoteSource:
         self.lock = threading.Lock()
         self.frames: OrderedDict[int, Frame] = OrderedDict()
         self.ids: dict[int, int] = {}
-        """id of a frame here → its id in the lab's process"""
+        """id() of a frame here → the number the lab's process sent it under"""
         self.last: dict[str, object] = {}
         self.pending: dict[int, object] = {}
         self.next_id = 0
@@ -235,12 +236,11 @@ class RemoteSource:
         return self._call("get", "latent_title")
 
     def apply(self, change: Change) -> None:
-        rid = None
-        if change.reply is not None:
-            with self.lock:
+        with self.lock:
+            rid = None
+            if change.reply is not None:
                 rid, self.next_id = self.next_id, self.next_id + 1
                 self.pending[rid] = change.reply
-        with self.lock:
             self.calls.send(("apply", (change.label, change.value, change.worlds, rid)))
 
     def _read_replies(self) -> None:
@@ -282,7 +282,7 @@ def _child(info, host, port, access, cpu_share, calls, replies, streaming, stop,
     ready.send(("ok", viewer.url))
     while not stop.is_set() and (parent is None or parent.is_alive()):  # a killed lab leaves no stream
         time.sleep(STATS_S)
-        stats[:] = [float(getattr(viewer, n)) for n in STATS[:3]] + [len(viewer.clients), viewer.errors]
+        stats[:] = [float(getattr(viewer, n)) for n in STATS[:3]] + [viewer.num_clients, viewer.errors]
     viewer.stop()
 
 

@@ -195,6 +195,11 @@ class Viewer:
 
         self.source.apply(Change(ctl.label, value, worlds, reply))
 
+    @property
+    def num_clients(self) -> int:
+        """pages registered now (a `StreamProcess` reports its child viewer's)"""
+        return len(self.clients)
+
     def starting_text(self) -> str:
         """What the source is doing, for a page that has no frame yet."""
         fields = self.source.status(None).fields
