@@ -6,6 +6,10 @@ import time
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.viewer import Viewer, free_port
 
+PAGE_LOAD_MS = 180_000
+"""how long a page may take to draw its GUI [ms]: a fresh-clone CI run on a loaded 2-core machine saw
+45-63 s, with two workers training beside their pages and chromium's software WebGL sharing the cores"""
+
 
 @contextlib.contextmanager
 def page_on(browser, lab):
@@ -16,8 +20,8 @@ def page_on(browser, lab):
     page = ctx.new_page()
     try:
         page.goto(viewer.url)
-        page.wait_for_selector("canvas", timeout=60_000)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.wait_for_selector("canvas", timeout=PAGE_LOAD_MS)
+        page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
         yield viewer, page
     finally:
         ctx.close()

@@ -6,6 +6,7 @@ import time
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from pages import PAGE_LOAD_MS
 
 from leglab.app.bench.browser import (
     CHROMIUM,
@@ -55,8 +56,8 @@ def lab_page(browser, tmp_path_factory):
     ctx = browser.new_context(viewport={"width": 1280, "height": 800})
     page = ctx.new_page()
     page.goto(viewer.url)
-    page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("vx actual").wait_for(timeout=60_000)
+    page.wait_for_selector("canvas", timeout=PAGE_LOAD_MS)
+    page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
     yield lab, viewer, page
     ctx.close()
     lab.shutdown()
@@ -169,7 +170,7 @@ def test_second_tab_picks_its_own_world_and_leaving_breaks_nothing(lab_page):
     ctx = browser_of(page).new_context(viewport={"width": 1100, "height": 700})
     other = ctx.new_page()
     other.goto(viewer.url)
-    other.get_by_text("vx actual").wait_for(timeout=60_000)
+    other.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
     box = number_input(other, "world")
     box.fill("2")
     box.press("Enter")
@@ -217,7 +218,7 @@ def replay_page(browser, lab_page, tmp_path_factory):
     ctx = browser.new_context(viewport={"width": 1280, "height": 800})
     page = ctx.new_page()
     page.goto(viewer.url)
-    page.get_by_text("Recorded commands").wait_for(timeout=60_000)
+    page.get_by_text("Recorded commands").wait_for(timeout=PAGE_LOAD_MS)
     yield viewer, page, d
     ctx.close()
     viewer.stop()
@@ -293,7 +294,7 @@ def test_replay_shows_the_gaits_contacts_and_tsne_the_live_session_showed(browse
     page = ctx.new_page()
     try:
         page.goto(viewer.url)
-        page.get_by_text("Recorded commands").wait_for(timeout=60_000)
+        page.get_by_text("Recorded commands").wait_for(timeout=PAGE_LOAD_MS)
         deadline = time.time() + 30
         while not (viewer.history and page.evaluate(TSNE_LEGEND_JS)):
             assert time.time() < deadline, "the replay page never drew its frame and t-SNE"
@@ -323,7 +324,7 @@ def test_exported_html_opens_offline_and_draws(replay_page, tmp_path):
     errors = []
     p.on("pageerror", lambda e: errors.append(str(e)))
     p.goto(out.as_uri())
-    p.wait_for_selector("canvas", timeout=60_000)
+    p.wait_for_selector("canvas", timeout=PAGE_LOAD_MS)
     time.sleep(3)
     shot = iio.imread(p.screenshot())
     ctx.close()
@@ -393,7 +394,7 @@ def small_lab_page(browser, tmp_path, access):
     try:
         page = ctx.new_page()
         page.goto(viewer.url)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
         yield lab, viewer, page
     finally:
         ctx.close()

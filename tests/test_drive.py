@@ -4,7 +4,7 @@ import os
 
 import numpy as np
 import pytest
-from pages import wait_until
+from pages import PAGE_LOAD_MS, wait_until
 
 from leglab.app.bench.browser import CHROMIUM, FLAGS, chromium_env, number_input
 from leglab.app.lab.live import Lab
@@ -75,8 +75,8 @@ def drive_page():
         ctx.add_init_script(FAKE_PAD)
         page = ctx.new_page()
         page.goto(viewer.url)
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
-        page.wait_for_function("() => window.leglabDrive !== undefined", timeout=30_000)
+        page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
+        page.wait_for_function("() => window.leglabDrive !== undefined", timeout=PAGE_LOAD_MS)
         page.evaluate("() => document.activeElement && document.activeElement.blur()")  # no field has focus
         try:
             yield lab, viewer, page

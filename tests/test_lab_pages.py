@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 import pytest
-from pages import pages_on_their_own_worlds, wait_until
+from pages import PAGE_LOAD_MS, pages_on_their_own_worlds, wait_until
 
 from leglab.app.bench.client import PageClient
 from leglab.app.lab.live import Lab
@@ -90,7 +90,7 @@ def page_on_lab(browser, init_script: str | None = None, start: bool = True, hei
 def test_a_page_hears_what_the_lab_is_doing_before_its_first_frame(browser):
     with page_on_lab(browser, start=False) as (lab, viewer, page):  # no frame exists yet
         notice = page.get_by_text("leglab is starting this page")
-        notice.wait_for(timeout=30_000)
+        notice.wait_for(timeout=PAGE_LOAD_MS)
         assert "training" in page.inner_text("body") and "robots appear" in page.inner_text("body")
         lab.start()
         notice.wait_for(state="detached", timeout=30_000)
@@ -99,7 +99,7 @@ def test_a_page_hears_what_the_lab_is_doing_before_its_first_frame(browser):
 
 def test_plot_time_axes_print_seconds_not_dates(browser):
     with page_on_lab(browser, RECORD_TEXT, height=900) as (lab, _, page):
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
         page.get_by_text("Plots", exact=True).click()  # the folder starts closed
         page.get_by_text("commanded vs actual").wait_for(timeout=30_000)
         wait_until(lambda: lab.stream.step * lab.env.dt > 3.0, 60, "three seconds of sim time")
@@ -115,7 +115,7 @@ def test_plot_time_axes_print_seconds_not_dates(browser):
 
 def test_a_page_s_camera_follows_its_world_at_the_lab_s_offset(browser):
     with page_on_lab(browser) as (_, viewer, page):
-        page.get_by_text("vx actual").wait_for(timeout=60_000)
+        page.get_by_text("vx actual").wait_for(timeout=PAGE_LOAD_MS)
         wait_until(lambda: len(viewer.clients) == 1, 30, "the page registered")
         st = next(iter(viewer.clients.values()))
 
