@@ -272,9 +272,16 @@ def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
     # the report's policy sees the ground around it (seed 003's observation holds terrain samples)
     assert json.loads((runs / "inl_trot_grid_dr_map_s0" / "config.json").read_text())["env"]["height_map"]
     assert "height map of the ground around its trunk" in text
-    # a second call reuses the run: no training, the same curve
+    # a second call reuses the run and its evaluations (kept per checkpoint): no training, the same tables
+    run = runs / "inl_trot_grid_dr_map_s0"
+    evals = json.loads((run / "evals.json").read_text())
+    last = max(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1])).name
+    assert len(evals) == 20 and all(k.startswith(f"{last}/") for k in evals), list(evals)[:3]
+    written = (run / "evals.json").stat().st_mtime_ns
     assert (
         main(["report", "terrain", "--quick", "--num-envs", "64", "--out", str(out), "--runs", str(runs)])
         == 0
     )
-    assert json.loads((out / "summary.json").read_text())["train_wall_s_this_call"] == 0.0
+    again = json.loads((out / "summary.json").read_text())
+    assert again["train_wall_s_this_call"] == 0.0 and again["per_terrain"] == s["per_terrain"]
+    assert (run / "evals.json").stat().st_mtime_ns == written, "the second call evaluated again"

@@ -263,9 +263,15 @@ def test_the_huwo_report_writes_its_figures_and_the_ranking_keys(tmp_path):
     assert set(saved["vx_error_median"]["stairs"]) == {"mlp", "huwo"}
     assert all(np.isfinite(v) for t in saved["vx_error_median"].values() for v in t.values())
     assert s["fig6"]["method"] == "huwo" and len(s["fig6"]["units"]) == 6
-    # a second call reuses the runs: nothing retrains
+    # a second call reuses the runs and their evaluations (kept per checkpoint): nothing retrains or reruns
+    evals = [tmp_path / "runs" / f"{m}_s0" / "evals.json" for m in ("mlp", "huwo")]
+    written = [len(json.loads(e.read_text())) == len(TERRAINS) and e.stat().st_mtime_ns for e in evals]
     again = run_huwo_report(plan, tmp_path / "out", tmp_path / "runs", "test", 1.0)
     assert all(m["train_wall_s_this_call"] == 0.0 for m in again["methods"].values())
+    assert all(written) and [e.stat().st_mtime_ns for e in evals] == written, (
+        "the second call evaluated again"
+    )
+    assert again["vx_error_median"] == saved["vx_error_median"]
 
 
 def test_the_huwo_report_trains_the_robot_it_is_given_on_its_default_gait(tmp_path):

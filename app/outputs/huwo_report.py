@@ -24,12 +24,13 @@ import numpy as np
 
 from ...core.config import EnvCfg
 from ...core.gaits import default_gait
-from ...policies.checkpoints import list_checkpoints
+from ...policies.checkpoints import latest_checkpoint, list_checkpoints
 from ...policies.evaluate import EvalCommand, fixed_command_env
 from ...policies.policy import LatentTap
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
 from ...robots import get_robot
+from .report import EvalCache
 from .terrain_report import check_budget, grid_dr_cfg, level_curve, processor
 
 METHODS: dict[str, dict] = {
@@ -217,10 +218,13 @@ def run_huwo_report(plan: HuwoPlan, out: Path, runs: Path, command: str, limit_s
             raise RuntimeError(f"{run_dir} holds no checkpoint after training")
         curve, rewards = level_curve(run_dir), reward_curve(run_dir)
         print(f"evaluating {m}", flush=True)
-        per_terrain = {
-            name: sinusoid(plan, run_dir, kind, None if kind == "flat" else plan.level)
-            for name, kind in TERRAINS.items()
-        }
+        # kept in the run's evals.json per checkpoint: a report written again from the same runs reuses them
+        cache, ckpt = EvalCache(run_dir), latest_checkpoint(run_dir).name
+        per_terrain = {}
+        for name, kind in TERRAINS.items():
+            level = None if kind == "flat" else plan.level
+            key = f"{ckpt}/sinusoid/{kind}/{level}/T {plan.period_s} s/{plan.eval_seconds} s/{plan.eval_worlds} worlds"
+            per_terrain[name] = cache.get(key, lambda k=kind, lv=level, rd=run_dir: sinusoid(plan, rd, k, lv))
         methods[m] = info | {
             "run": str(run_dir),
             "env_steps": rewards[-1][0] if rewards else 0,

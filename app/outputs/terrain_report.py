@@ -19,10 +19,11 @@ import numpy as np
 from ...core.config import EnvCfg
 from ...core.terrain import TYPES
 from ...core.terrain.levels import LevelCfg
-from ...policies.checkpoints import list_checkpoints
+from ...policies.checkpoints import latest_checkpoint, list_checkpoints
 from ...policies.evaluate import EvalCommand, evaluate
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
+from .report import EvalCache
 
 TARGET_LEVEL = 5.0
 """the issue's target: mean level ≥ 5 of 10 …"""
@@ -124,15 +125,30 @@ def steps_to_level(curve: list[dict], level: float) -> int | None:
     return next((r["env_steps"] for r in curve if r["mean_level"] >= level), None)
 
 
+GRID_KEYS = ("survival", "vx_error", "yaw_error", "contact_match", "walked_m", "climbed_m")
+"""what the report keeps of each type × level evaluation"""
+
+
 def evaluate_grid(plan: TerrainPlan, run_dir: Path) -> dict[str, dict[str, dict]]:
+    """Each type at each of the plan's levels, from the run's latest checkpoint. The evaluations are kept in
+    the run's evals.json, keyed by checkpoint and settings: a report written again from the same run reuses
+    them, and a run trained further is evaluated afresh."""
+    ckpt = latest_checkpoint(run_dir)
+    cache = EvalCache(run_dir)
     out: dict[str, dict[str, dict]] = {}
     for kind in TYPES:
         out[kind] = {}
         for level in plan.levels:
             cmd = EvalCommand(vx=plan.vx, terrain=kind, level=level, dr=True)
-            r = evaluate(run_dir, cmd, plan.eval_seconds, plan.eval_worlds)
-            keys = ("survival", "vx_error", "yaw_error", "contact_match", "walked_m", "climbed_m")
-            out[kind][str(level)] = {k: r[k] for k in keys}
+            key = (
+                f"{ckpt.name}/{kind}/{level}/vx {plan.vx}/{plan.eval_seconds} s/{plan.eval_worlds} worlds/dr"
+            )
+
+            def run(c=cmd) -> dict:
+                r = evaluate(run_dir, c, plan.eval_seconds, plan.eval_worlds, checkpoint=ckpt)
+                return {k: r[k] for k in GRID_KEYS}
+
+            r = out[kind][str(level)] = cache.get(key, run)
             print(
                 f"  {kind:12s} level {level}: survival {r['survival']:.2f}, vx error {r['vx_error']:.3f},"
                 f" walked {r['walked_m']:.2f} m, climbed {r['climbed_m']:.2f} m (medians)",
