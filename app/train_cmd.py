@@ -58,6 +58,9 @@ class Task:
     height_map: bool = False
     """a perceptive policy: the actor sees the ground's height on a grid around the trunk (seed 003's terrain
     samples); off, it walks blind"""
+    hidden_dims: tuple[int, ...] | None = None
+    """widths of the actor's and the critic's hidden layers (an MLP's, or a memory policy's head); default
+    128 128 128"""
     memory_dim: int | None = None
     """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
     blocks: int | None = None
@@ -76,6 +79,7 @@ class Task:
             estimator=not (self.no_estimator or self.no_wm),
             regression=not (self.no_regression or self.no_wm),
             **policy_sizes(self),
+            **hidden_layers(self.hidden_dims),
         )
 
     def run_name(self, name: str) -> str:
@@ -231,6 +235,15 @@ def policy_sizes(flags) -> dict[str, int]:
     if out.get("memory_dim", 128) % out.get("heads", 4):
         raise ValueError("--memory-dim must be a multiple of --heads (each head takes an equal share)")
     return out
+
+
+def hidden_layers(dims: tuple[int, ...] | None) -> dict:
+    """--hidden-dims as a PPOCfg override (none where not given); each width must be positive."""
+    if dims is None:
+        return {}
+    if not dims or any(d <= 0 for d in dims):
+        raise ValueError(f"--hidden-dims takes one or more positive widths, got {' '.join(map(str, dims))!r}")
+    return {"hidden_dims": list(dims)}
 
 
 def override_robot(robot: str | None, robot_cfg: Path | None) -> None:

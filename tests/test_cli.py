@@ -285,3 +285,23 @@ def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
     again = json.loads((out / "summary.json").read_text())
     assert again["train_wall_s_this_call"] == 0.0 and again["per_terrain"] == s["per_terrain"]
     assert (run / "evals.json").stat().st_mtime_ns == written, "the second call evaluated again"
+
+
+def test_hidden_dims_set_the_networks_widths_and_a_played_run_rebuilds_them(tmp_path, capsys):
+    import torch
+
+    from leglab.policies.checkpoints import latest_checkpoint
+    from leglab.policies.evaluate import EvalCommand, evaluate
+
+    d = tmp_path / "wide"
+    args = ["train", "--num-envs", "16", "--iterations", "1", "--run-dir", str(d), "--no-record"]
+    assert main([*args, "--hidden-dims", "64", "32"]) == 0
+    assert json.loads((d / "config.json").read_text())["ppo"]["hidden_dims"] == [64, 32]
+    weights = torch.load(latest_checkpoint(d), weights_only=True)["actor_state_dict"]
+    widths = [w.shape[0] for k, w in weights.items() if k.endswith("weight") and w.ndim == 2]
+    assert widths[:2] == [64, 32], widths
+    assert evaluate(d, EvalCommand(vx=0.5), seconds=0.5, num_envs=2)["survival"] >= 0.0  # loads at its widths
+    for bad in (["0", "32"], ["-4"]):
+        capsys.readouterr()
+        assert main([*args, "--hidden-dims", *bad]) != 0
+        assert "--hidden-dims takes one or more positive widths" in capsys.readouterr().err
