@@ -257,8 +257,9 @@ class VelocityCommand:
         """Clamp `value` to the control's range and write it to worlds `ids`; return what was written."""
         ids = np.asarray(ids, dtype=np.int64)
         if key == "gait":
-            self.gait_idx[ids] = self.gait_index(str(value))
+            idx = self.gait_index(str(value))
             self.held[ids] = True
+            self.gait_idx[ids] = idx
             return value
         f = command_field(key)
         v = float(value)
@@ -266,8 +267,8 @@ class VelocityCommand:
             raise ValueError(f"{f.label} must be a finite number, got {value!r}")
         v = float(np.clip(v, *self._range(f)))
         j = COMMANDS.index(f)
+        self.held[ids] = True  # first, so that a reader on another thread never sees the value as drawn
         self.values[ids, j] = v
-        self.held[ids] = True
         if j < VELOCITY_COLUMNS:  # a slider moved by hand takes the world back from a driver
             self.driving[ids] = False
             self.drive_target[ids] = 0.0
