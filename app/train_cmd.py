@@ -59,8 +59,8 @@ class Task:
     """a perceptive policy: the actor sees the ground's height on a grid around the trunk (seed 003's terrain
     samples); off, it walks blind"""
     hidden_dims: tuple[int, ...] | None = None
-    """widths of the actor's and the critic's hidden layers (an MLP's, or a memory policy's head); default
-    128 128 128"""
+    """widths of the actor's and the critic's hidden layers (mlp, oracle, and lstm's layers after its memory);
+    default 128 128 128"""
     memory_dim: int | None = None
     """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
     blocks: int | None = None
@@ -79,7 +79,7 @@ class Task:
             estimator=not (self.no_estimator or self.no_wm),
             regression=not (self.no_regression or self.no_wm),
             **policy_sizes(self),
-            **hidden_layers(self.hidden_dims),
+            **hidden_layers(self.hidden_dims, self.policy),
         )
 
     def run_name(self, name: str) -> str:
@@ -237,10 +237,15 @@ def policy_sizes(flags) -> dict[str, int]:
     return out
 
 
-def hidden_layers(dims: tuple[int, ...] | None) -> dict:
-    """--hidden-dims as a PPOCfg override (none where not given); each width must be positive."""
+def hidden_layers(dims: tuple[int, ...] | None, policy: str) -> dict:
+    """--hidden-dims as a PPOCfg override (none where not given); each width must be positive, and the
+    transformers (window, huwo) have no such layers to size."""
     if dims is None:
         return {}
+    if policy in ("window", "huwo"):
+        raise ValueError(
+            f"--hidden-dims sizes mlp, oracle and lstm; {policy} is sized by --memory-dim and --blocks"
+        )
     if not dims or any(d <= 0 for d in dims):
         raise ValueError(f"--hidden-dims takes one or more positive widths, got {' '.join(map(str, dims))!r}")
     return {"hidden_dims": list(dims)}

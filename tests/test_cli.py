@@ -305,3 +305,5 @@ def test_hidden_dims_set_the_networks_widths_and_a_played_run_rebuilds_them(tmp_
         capsys.readouterr()
         assert main([*args, "--hidden-dims", *bad]) != 0
         assert "--hidden-dims takes one or more positive widths" in capsys.readouterr().err
+    assert main([*args, "--hidden-dims", "64", "--policy", "huwo"]) != 0  # a transformer has no such layers
+    assert "huwo is sized by --memory-dim" in capsys.readouterr().err
