@@ -246,6 +246,8 @@ def test_bench_terrain_measures_the_grid_against_its_own_limit(capsys):
 @pytest.mark.slow
 @pytest.mark.long
 def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
+    from leglab.policies.checkpoints import latest_checkpoint
+
     out, runs = tmp_path / "terrain", tmp_path / "runs"
     assert (
         main(["report", "terrain", "--quick", "--num-envs", "64", "--out", str(out), "--runs", str(runs)])
@@ -275,7 +277,7 @@ def test_report_terrain_quick_writes_its_tables_and_the_level_curve(tmp_path):
     # a second call reuses the run and its evaluations (kept per checkpoint): no training, the same tables
     run = runs / "inl_trot_grid_dr_map_s0"
     evals = json.loads((run / "evals.json").read_text())
-    last = max(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1])).name
+    last = latest_checkpoint(run).name
     assert len(evals) == 20 and all(k.startswith(f"{last}/") for k in evals), list(evals)[:3]
     written = (run / "evals.json").stat().st_mtime_ns
     assert (

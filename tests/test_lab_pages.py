@@ -52,9 +52,7 @@ def test_eight_pages_each_get_frames_and_their_own_world_and_leaving_together_br
         # the value and the held mark are two writes on the sim thread: wait for both before reading the rest
         cmd = lab.env.command
         wait_until(lambda: abs(cmd.cmd[world3, 0] - 0.35) < 1e-6 and cmd.held[world3], 20, "page 3's vx")
-        assert [bool(lab.env.command.held[int(w)]) for w in lab.stream.worlds[:8]] == [
-            i == 3 for i in range(8)
-        ]
+        assert [bool(cmd.held[int(w)]) for w in lab.stream.worlds[:8]] == [i == 3 for i in range(8)]
         for page in pages:  # all at once
             page.close()
         wait_until(lambda: not viewer.clients, 20, "every page dropped")
