@@ -74,7 +74,7 @@ def test_each_type_keeps_its_heights_in_range_at_both_ends(kind, level):
     elif kind == "gravel":
         assert lo == 0.0 and 0.5 * T.lerp(T.GRAVEL_M, d) < hi <= T.lerp(T.GRAVEL_M, d)
     elif kind == "stones":  # level 0's 5 cm gaps are narrower than a cell: they close in the heightfield
-        assert hi == 0.0 and lo == (0.0 if level == 0 else -T.lerp(T.STONE_PIT_M, d))
+        assert hi == 0.0 and lo == (0.0 if level == 0 else -T.STONE_PIT_M)
 
 
 @pytest.mark.parametrize("boxes", [False, True])
@@ -218,12 +218,11 @@ def test_stepping_stones_lie_one_gap_apart_from_the_platform_on(level):
     g = one_tile("stones", level, boxes=True)
     m, d = compiled(g)
     stone, gap = T.lerp(T.STONE_M, level / 9), T.lerp(T.GAP_M, level / 9)
-    pit = T.lerp(T.STONE_PIT_M, level / 9)
     platform = stone + gap + stone / 2
     for k in range(2):  # the gap after the platform, then after the first ring of stones
         edge = platform + k * (stone + gap)
         assert ray_down(m, d, edge - 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
-        assert ray_down(m, d, edge + gap / 2, 0.0) == pytest.approx(-pit, abs=1e-6)
+        assert ray_down(m, d, edge + gap / 2, 0.0) == pytest.approx(-T.STONE_PIT_M, abs=1e-6)
         assert ray_down(m, d, edge + gap + 0.02, 0.0) == pytest.approx(0.0, abs=1e-6)
 
 
@@ -235,17 +234,16 @@ def test_stepping_stones_open_the_gap_asked_for_in_the_default_heightfield(level
     assert len(g.boxes) == 0 and len(g.fine) == 1
     m, d = compiled(g)
     stone, gap = T.lerp(T.STONE_M, level / 9), T.lerp(T.GAP_M, level / 9)
-    pit = T.lerp(T.STONE_PIT_M, level / 9)
     platform = stone + gap + stone / 2
     xs = np.arange(platform - 0.1, platform + 2 * (stone + gap), 0.002)
     z = np.array([ray_down(m, d, x, 0.013) for x in xs])
-    low = z < -pit / 2  # deeper than half the pit: a foot falls in
+    low = z < -T.STONE_PIT_M / 2  # deeper than half the pit: a foot falls in
     edges = np.diff(low.astype(int))
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     widths = (stops - starts) * 0.002
     assert len(widths) == 2, widths  # the gap after the platform, then after the first ring
     assert np.all(widths > gap - 2 * g.cfg.fine_cell_m - 0.003) and np.all(widths < gap + 0.003), widths
-    assert z.max() == pytest.approx(0.0, abs=1e-6) and z.min() == pytest.approx(-pit, abs=0.03)
+    assert z.max() == pytest.approx(0.0, abs=1e-6) and z.min() == pytest.approx(-T.STONE_PIT_M, abs=0.03)
 
 
 def test_a_ball_falls_into_a_stones_gap_and_rests_on_a_stone():
@@ -283,9 +281,9 @@ def test_the_height_map_sees_every_narrow_stones_crack_that_the_surface_alone_mi
     # along the tile's centre line: every crack a foot could fall into (deeper than half the pit in the fine
     # field) shows within half a coarse cell in `sensed`; `surface` reads only the vertices that fall in one
     g = one_tile("stones", level)
-    f, pit = g.fine[0], T.lerp(T.STONE_PIT_M, level / 9)
+    f = g.fine[0]
     row = np.argmin(np.abs(f.ys - g.centres[0, 0, 1]))
-    deep = f.heights[row] < -pit / 2
+    deep = f.heights[row] < -T.STONE_PIT_M / 2
     starts = np.flatnonzero(np.diff(deep.astype(int)) == 1) + 1
     stops = np.flatnonzero(np.diff(deep.astype(int)) == -1) + 1
     cracks = [(f.xs[a], f.xs[b - 1]) for a, b in zip(starts, stops, strict=True)]
@@ -297,7 +295,7 @@ def test_the_height_map_sees_every_narrow_stones_crack_that_the_surface_alone_mi
 
     def seen(z, lo, hi):
         near = (g.xs >= lo - cell / 2 - 1e-9) & (g.xs <= hi + cell / 2 + 1e-9)
-        return bool((z[near] < -pit / 2).any())
+        return bool((z[near] < -T.STONE_PIT_M / 2).any())
 
     assert all(seen(sensed, lo, hi) for lo, hi in cracks)
     if level == 0:  # 5 cm cracks: most lie between two vertices (from level 3, 0.17 m, each holds one)
@@ -313,7 +311,7 @@ def test_the_height_map_sees_every_narrow_stones_crack_that_the_surface_alone_mi
     np.testing.assert_array_equal(off.sensed, off.surface)
     # the page (0.1 m) and a recording (0.2 m) draw the cracks too: reading the surface, level 0 drew none
     for cell in (0.1, 0.2):
-        drawn, without = (grid.tile_mesh(0, 0, cell)[0][:, 2] < -pit / 2 for grid in (g, off))
+        drawn, without = (grid.tile_mesh(0, 0, cell)[0][:, 2] < -T.STONE_PIT_M / 2 for grid in (g, off))
         assert drawn.sum() > 1.5 * without.sum() and drawn.sum() > 0
         if level == 0:
             assert without.sum() == 0

@@ -47,9 +47,8 @@ STONE_M = (0.8, 0.4)
 """stepping stone side [m] (shrinks as d grows)"""
 GAP_M = (0.05, 0.4)
 """gap between stepping stones [m]"""
-STONE_PIT_M = (0.05, 0.5)
-"""depth of the pit between stepping stones [m]: shallow at the low levels, so a foot that misses a stone
-stumbles rather than falls in while a policy learns where to put its feet"""
+STONE_PIT_M = 0.5
+"""depth of the pit between stepping stones [m]"""
 # the start platform of `stones` is its middle 3 × 3 stones joined (1.0-1.25 m half side), not PLATFORM_HALF_M
 
 
@@ -174,9 +173,9 @@ def stones(x, y, d, side, rng) -> Tile:
     # rings of stones out to a rim at least a tread wide, which starts one gap past the last ring
     n = max(int((side / 2 - STEP_WIDTH_M - stone / 2) // pitch), 1)
     platform, rim = pitch + stone / 2, n * pitch + stone / 2 + gap
-    pit = -lerp(STONE_PIT_M, d)
-    h = np.full_like(x, pit)
+    h = np.full_like(x, -STONE_PIT_M)
     h[_cheb(x, y) >= side / 2] = 0.0  # the tile's edge meets its neighbours at 0
+    pit = -STONE_PIT_M
     boxes = [
         (i * pitch, j * pitch, pit, 0.0, stone / 2, stone / 2)
         for i in range(-n, n + 1)
