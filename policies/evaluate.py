@@ -31,7 +31,8 @@ EvalCommand.__module__ = __name__
 EvalCommand.__doc__ = (
     "The one command every evaluated world is held at: the fields of core.commands.COMMANDS "
     f"({', '.join(f'{f.name} [{f.unit}]' for f in COMMANDS)}), plus the gait (None keeps the run's) and "
-    "the terrain (None keeps the run's), its level (0-9, a terrain type's) and whether domain randomization is on."
+    "the terrain (None keeps the run's), its level (0-9, a terrain type's) and whether domain randomization "
+    "is on (off unless asked, also for a run trained with it)."
 )
 
 
@@ -56,8 +57,8 @@ def fixed_command_env(
         cfg.terrain, cfg.terrain_level = command.terrain, command.level
     elif command.level is not None:
         raise ValueError("--level needs --terrain TYPE")
-    if command.dr:
-        cfg.dr.enabled = True
+    # on only when asked: a run trained with DR is judged on the plain task unless the command says --dr
+    cfg.dr.enabled = bool(command.dr)
     cfg.rewards.scale = 1.0  # a curriculum's reward strength is a training device, not part of the task
     env = VelocityEnv(cfg)
     policy = load_policy(run_dir, env.get_observations(), env.num_actions, checkpoint)

@@ -225,6 +225,21 @@ def test_eval_on_a_terrain_type_and_level_reports_them(tiny_run):
     assert res["climbed_m"] == 0.0 and 0.0 <= res["walked_m"] < 2.0, res
 
 
+def test_eval_randomizes_only_when_asked_also_for_a_run_trained_with_dr(tmp_path):
+    from leglab.core.config import EnvCfg
+    from leglab.policies.evaluate import EvalCommand, evaluate, fixed_command_env
+
+    d = tmp_path / "dr"
+    assert main(["train", "--num-envs", "8", "--iterations", "1", "--dr", "--run-dir", str(d)]) == 0
+    assert json.loads((d / "config.json").read_text())["env"]["dr"]["enabled"] is True
+    plain, _, _ = fixed_command_env(d, EvalCommand(vx=0.5), num_envs=2, seconds=0.5)
+    randomized, _, _ = fixed_command_env(d, EvalCommand(vx=0.5, dr=True), num_envs=2, seconds=0.5)
+    # the plain task's ground friction, not the drawn range (`--no-dr` was ignored before: DR stayed on)
+    assert plain.friction_range == tuple(EnvCfg().friction) and not plain.cfg.dr.enabled
+    assert randomized.friction_range == tuple(randomized.cfg.dr.friction) != plain.friction_range
+    assert evaluate(d, EvalCommand(vx=0.5), seconds=0.5, num_envs=2)["dr"] is False
+
+
 @pytest.mark.slow
 def test_bench_terrain_measures_the_grid_against_its_own_limit(capsys):
     args = ["bench", "--terrain", "--num-envs", "32", "--seconds", "0.5", "--iterations", "1", "--json"]

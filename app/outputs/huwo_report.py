@@ -150,7 +150,7 @@ def reward_curve(run_dir: Path) -> list[tuple[int, float, float]]:
 def sinusoid(plan: HuwoPlan, run_dir: Path, kind: str, level: int | None) -> dict:
     """vx(t) = 0.5 (1 − cos 2πt/T): actual vs commanded on one ground; per-world mean |error| of the alive
     worlds after the first second, and world 0's traces."""
-    cmd = EvalCommand(vx=0.0, terrain=kind, level=level)
+    cmd = EvalCommand(vx=0.0, terrain=kind, level=level, dr=True)  # as the methods trained
     env, policy, obs = fixed_command_env(run_dir, cmd, plan.eval_worlds, plan.eval_seconds)
     n, steps = plan.eval_worlds, int(round(plan.eval_seconds / env.dt))
     alive, err, counted = np.ones(n, bool), np.zeros(n), np.zeros(n)
@@ -178,7 +178,7 @@ def sinusoid(plan: HuwoPlan, run_dir: Path, kind: str, level: int | None) -> dic
 def neuron_course(plan: HuwoPlan, run_dir: Path) -> dict:
     """One world walks from a slope tile's flat centre up its slope and over onto the next tile: the actor's
     latent units and whether the ground under the trunk is sloped, per step."""
-    cmd = EvalCommand(vx=plan.course_vx, terrain="slope_up", level=max(plan.level, 3))
+    cmd = EvalCommand(vx=plan.course_vx, terrain="slope_up", level=max(plan.level, 3), dr=True)
     env, policy, obs = fixed_command_env(run_dir, cmd, 1, plan.course_seconds)
     tap = LatentTap(1)
     tap.attach(policy.actor)
