@@ -14,7 +14,7 @@ from ..core.config import RewardCfg
 from ..core.env import VelocityEnv
 from ..core.rewards import build_terms
 from ..robots import get_robot
-from .checkpoints import latest_checkpoint
+from .checkpoints import latest_checkpoint, load_run_config
 from .policy import Policy, load_policy, run_env_cfg
 
 EvalCommand = make_dataclass(
@@ -58,6 +58,10 @@ def fixed_command_env(
     elif command.level is not None:
         raise ValueError("--level needs --terrain TYPE")
     # on only when asked: a run trained with DR is judged on the plain task unless the command says --dr
+    if cfg.dr.enabled and not command.dr and load_run_config(Path(run_dir))["ppo"].get("policy") == "oracle":
+        raise ValueError(
+            f"{run_dir}'s oracle reads domain randomization's drawn values: evaluate it with --dr"
+        )
     cfg.dr.enabled = bool(command.dr)
     cfg.rewards.scale = 1.0  # a curriculum's reward strength is a training device, not part of the task
     env = VelocityEnv(cfg)
