@@ -240,23 +240,7 @@ def test_eval_randomizes_only_when_asked_also_for_a_run_trained_with_dr(tmp_path
     assert evaluate(d, EvalCommand(vx=0.5), seconds=0.5, num_envs=2)["dr"] is False
     # an oracle's actor reads the drawn values: without them it cannot act, and says so
     o = tmp_path / "oracle"
-    assert (
-        main(
-            [
-                "train",
-                "--policy",
-                "oracle",
-                "--num-envs",
-                "8",
-                "--iterations",
-                "1",
-                "--dr",
-                "--run-dir",
-                str(o),
-            ]
-        )
-        == 0
-    )
+    assert main([*"train --policy oracle --num-envs 8 --iterations 1 --dr".split(), "--run-dir", str(o)]) == 0
     with pytest.raises(ValueError, match="oracle reads domain randomization.*--dr"):
         fixed_command_env(o, EvalCommand(vx=0.5), num_envs=2, seconds=0.5)
     assert evaluate(o, EvalCommand(vx=0.5, dr=True), seconds=0.5, num_envs=2)["dr"] is True
