@@ -16,6 +16,7 @@ from ..core.rewards import build_terms
 from ..robots import get_robot
 from .checkpoints import latest_checkpoint, load_run_config
 from .policy import Policy, load_policy, run_env_cfg
+from .ppo_cfg import PPOCfg
 
 EvalCommand = make_dataclass(
     "EvalCommand",
@@ -58,7 +59,11 @@ def fixed_command_env(
     elif command.level is not None:
         raise ValueError("--level needs --terrain TYPE")
     # on only when asked: a run trained with DR is judged on the plain task unless the command says --dr
-    if cfg.dr.enabled and not command.dr and load_run_config(Path(run_dir))["ppo"].get("policy") == "oracle":
+    if (
+        cfg.dr.enabled
+        and not command.dr
+        and PPOCfg(**load_run_config(Path(run_dir))["ppo"]).actor_reads_privileged
+    ):
         raise ValueError(
             f"{run_dir}'s oracle reads domain randomization's drawn values: evaluate it with --dr"
         )

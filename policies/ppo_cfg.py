@@ -79,6 +79,12 @@ class PPOCfg:
         return self.policy in ("oracle", "huwo")
 
     @property
+    def actor_reads_privileged(self) -> bool:
+        """Whether the actor's observation holds the privileged group (the oracle's: ground heights, friction and,
+        with DR on, its drawn values), so the actor can only act on a task that provides them."""
+        return self.policy == "oracle"
+
+    @property
     def recurrent(self) -> bool:
         """Whether the actor carries memory between steps (and a deployed controller must feed it back)."""
         return self.policy in ("lstm", "window", "huwo")
@@ -131,7 +137,7 @@ class PPOCfg:
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
             "obs_groups": {
-                "actor": ["actor", "privileged"] if self.policy == "oracle" else ["actor"],
+                "actor": ["actor", "privileged"] if self.actor_reads_privileged else ["actor"],
                 "critic": ["critic"],
             },  # fmt: skip
             "actor": actor,
