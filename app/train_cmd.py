@@ -39,7 +39,7 @@ class Task:
     """domain randomization (seed 002's Table 3: friction, restitution, masses, CoM, gains, delay, pushes,
     sensor noise)"""
     curriculum: Literal["standard", "fair"] = "standard"
-    """with --terrain grid: the standard level rule, or with its three fixes on (see core.terrain.levels)"""
+    """with --terrain grid: the standard level rule, or with its four fixes on (see core.terrain.levels)"""
     num_envs: int = EnvCfg.num_envs
     """parallel worlds"""
     seed: int = EnvCfg.seed

@@ -266,7 +266,7 @@ class VelocityEnv(VecEnv):
         self.last_dq = self.dq
         self._compute_phase()
         self._read_state()
-        self.ground.track(self.cmd, self.base_lin_vel, self.dt)
+        self.ground.track(self.cmd, self.base_lin_vel, self.yaw, self.dt)
 
         reward = np.zeros(self.num_envs, np.float32)
         self.last_rewards = {}
@@ -299,7 +299,9 @@ class VelocityEnv(VecEnv):
             extras["episode"] = self._episode_log(ids, unstable.size)
             lived = self.episode_length_buf.numpy()[ids] * self.dt
             timed_out = time_out[ids] & ~terminated[ids]
-            self.ground.judge(ids, self.sim.qpos[ids, :2], self.cmd[ids, :2], lived, timed_out, self.dt)
+            self.ground.judge(
+                ids, self.sim.qpos[ids, :2], self.cmd[ids, :2], self.yaw[ids], lived, timed_out, self.dt
+            )
             self.reset_worlds(ids)
             self.command.sample(ids)
             self._compute_phase()

@@ -21,6 +21,12 @@ SPAWN_SPREAD_M = 0.3
 """worlds start this far at most from their tile's centre, along x and y [m]"""
 
 
+def to_world(v_body: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Planar body-frame velocities (N, 2) turned into the world frame by headings `yaw` (N,) [rad]."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * v_body[:, 0] - s * v_body[:, 1], s * v_body[:, 0] + c * v_body[:, 1]], axis=1)
+
+
 class Ground:
     def __init__(self, cfg: EnvCfg, rng: np.random.Generator):
         n = cfg.num_envs
@@ -38,6 +44,9 @@ class Ground:
         """where each world's episode started: its tile's centre on a grid [m]"""
         self.cmd_dist = np.zeros(n)
         """the distance this episode's commands asked for so far [m]"""
+        self.cmd_disp = np.zeros((n, 2))
+        """where this episode's velocity commands would have carried a robot that tracked them, from its start,
+        turned by its own heading (world frame) [m]"""
         self.track_err = np.zeros(n)
         """the planar velocity error summed over this episode [m/s · s]"""
         self.faults_total = 0
@@ -52,6 +61,7 @@ class Ground:
     def spawn(self, ids: np.ndarray, qpos: np.ndarray, rng: np.random.Generator) -> None:
         """Worlds `ids` restart on their tile's platform, a little off its centre (qpos (k, nq) in place)."""
         self.cmd_dist[ids] = 0.0
+        self.cmd_disp[ids] = 0.0
         self.track_err[ids] = 0.0
         if self.grid is None:
             return
@@ -67,11 +77,13 @@ class Ground:
             return trunk_z
         return trunk_z - self.grid.height_at(site_xpos[:, feet, :2]).mean(axis=1)
 
-    def track(self, cmd: np.ndarray, base_lin_vel: np.ndarray, dt: float) -> None:
-        """One step of what the curriculum judges: distance asked for, planar velocity error."""
+    def track(self, cmd: np.ndarray, base_lin_vel: np.ndarray, yaw: np.ndarray, dt: float) -> None:
+        """One step of what the curriculum judges: distance and displacement asked for (`yaw` (N,) each
+        trunk's heading [rad]), planar velocity error."""
         if self.levels is None:  # only the curriculum reads them
             return
         self.cmd_dist += np.linalg.norm(cmd[:, :2], axis=1) * dt
+        self.cmd_disp += to_world(cmd[:, :2], yaw) * dt
         self.track_err += np.linalg.norm(base_lin_vel[:, :2] - cmd[:, :2], axis=1) * dt
 
     def faults(
@@ -87,13 +99,15 @@ class Ground:
         self.off_map += int(off.sum())
         return bad, off
 
-    def judge(self, ids, xy, cmd_xy, lived_s, timed_out, dt: float) -> None:
+    def judge(self, ids, xy, cmd_xy, yaw, lived_s, timed_out, dt: float) -> None:
         """The level curriculum's verdict on worlds `ids`, whose episodes just ended (before their reset)."""
         lv = self.levels
         if lv is None:
             return
         walked = np.linalg.norm(xy - self.origin[ids, :2], axis=1)
-        asked = lv.commanded(self.cmd_dist[ids], cmd_xy, lived_s, self.cfg.episode_s)
+        asked = lv.commanded(
+            self.cmd_dist[ids], cmd_xy, lived_s, self.cfg.episode_s, self.cmd_disp[ids], to_world(cmd_xy, yaw)
+        )
         err = self.track_err[ids] / np.maximum(lived_s, dt)
         lv.update(ids, walked, asked, timed_out, err)
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from leglab.core.ground import to_world
 from leglab.core.terrain import GridCfg, TerrainGrid
 from leglab.core.terrain.levels import LevelCfg, LevelCurriculum
 
@@ -56,6 +57,34 @@ def test_the_commanded_distance_is_the_last_command_unless_integrated():
     # a fall still answers for the rest of the episode at the last command
     fell = fair.commanded(np.array([1.0]), np.array([[0.5, 0.0]]), np.array([4.0]), 20.0)
     assert fell[0] == pytest.approx(1.0 + 0.5 * 16.0)
+
+
+def test_a_command_that_turns_back_asks_for_its_displacement_not_its_path():
+    # 10 s at 0.5 m/s along +x, then a new heading: 10 s at 0.5 m/s back along -x. A robot that tracked it
+    # ends 0.3 m from its start; one told to go straight for 20 s and that did the same is short
+    dt, steps = 0.02, 1000
+    yaw = np.where(np.arange(steps) < steps // 2, 0.0, np.pi)
+    cmd = np.tile([[0.5, 0.0]], (steps, 1))
+    disp = sum(to_world(cmd[t : t + 1], yaw[t : t + 1]) * dt for t in range(steps))
+    assert np.linalg.norm(disp) == pytest.approx(0.0, abs=1e-6)
+    path = np.array([10.0, 10.0])
+    cmd_disp = np.stack([disp[0], [10.0, 0.0]])  # the second world's command went straight
+    last, lived = np.array([[0.5, 0.0], [0.5, 0.0]]), np.array([20.0, 20.0])
+    last_world = to_world(last, np.array([np.pi, 0.0]))
+    path_rule = curriculum(LevelCfg(integrate_command=True), n=2)
+    asked = path_rule.commanded(path, last, lived, 20.0, cmd_disp, last_world)
+    assert asked.tolist() == pytest.approx([10.0, 10.0])
+    assert judge(path_rule, [0.3, 0.3], asked).tolist() == [3, 3]  # the tracker is demoted with the other
+    disp_rule = curriculum(LevelCfg(command_displacement=True), n=2)
+    asked = disp_rule.commanded(path, last, lived, 20.0, cmd_disp, last_world)
+    assert asked.tolist() == pytest.approx([0.0, 10.0], abs=1e-6)
+    assert judge(disp_rule, [0.3, 0.3], asked).tolist() == [4, 3]  # it did what it was told
+    # a fall after the first 10 s answers for the rest at its last command, in the world frame
+    fell = disp_rule.commanded(path[:1], last[:1], np.array([10.0]), 20.0, np.array([[5.0, 0.0]]), last[:1])
+    assert fell[0] == pytest.approx(10.0)
+    assert LevelCfg.fair().command_displacement
+    with pytest.raises(ValueError, match="displacement"):
+        disp_rule.commanded(path, last, lived, 20.0)
 
 
 def test_a_timeout_that_tracked_well_is_never_demoted_when_spared():

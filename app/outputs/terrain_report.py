@@ -264,7 +264,7 @@ def readme(s: dict) -> str:
         "measured at the report's start).",
         "",
         f"- Training: {plan['num_envs']} worlds, seed {plan['seed']}, the mixed grid (10 levels × 20 columns of "
-        "8 m tiles), the level curriculum with its three fixes (`--curriculum fair`), heading commands and "
+        "8 m tiles), the level curriculum with its four fixes (`--curriculum fair`), heading commands and "
         f"domain randomization on; {s['env_steps'] / 1e6:.2f} M env steps.",
         "- Observation: "
         + (

@@ -9,6 +9,11 @@ Its known flaws, each with a switch (`LevelCfg.fair()` turns them all on):
 - `integrate_command`: the commanded distance is what the commands of this episode asked for (∫|cmd_xy| dt,
   plus the last command over the time a fall cut off), not the last command × the episode, which judges a
   robot told to stand and then walk by the walk alone (mjlab #934);
+- `command_displacement`: the distance asked for is how far from its start a robot that tracked this episode's
+  velocity commands would end, |∫ R(ψ) v_cmd dt| with ψ its heading, not the path length ∫|v_cmd| dt. A
+  command that turns back (a new heading at a resample, or walking back along it) asks for little distance
+  from the start, and the path-length rule demotes the robot that follows it: 23 % of the grid's episodes
+  for a perfect tracker of its heading commands (`CommandCfg` defaults, 20 s episodes);
 - `spare_tracked_timeouts`: a world that timed out while tracking its commands well is never demoted, as one
   told to turn on the spot covers little ground (Isaac Lab #2245, unitree_rl_lab PR #60);
 - `reassign = "histogram"`: a world past the top level goes to a level drawn from its type's current level
@@ -39,6 +44,9 @@ class LevelCfg:
     """worlds start at random levels 0..this (legged_gym's max_init_terrain_level)"""
     integrate_command: bool = False
     """judge against the distance this episode's commands asked for (fair), not the last command × episode"""
+    command_displacement: bool = False
+    """judge against how far from its start a robot that tracked the commands would end, |∫ R(ψ) v_cmd dt|,
+    not the path length the commands asked for (fair; the commands are integrated either way)"""
     spare_tracked_timeouts: bool = False
     """never demote a world that timed out while tracking its command within `tracked_error` (fair)"""
     tracked_error: float = 0.25
@@ -50,7 +58,12 @@ class LevelCfg:
 
     @staticmethod
     def fair() -> LevelCfg:
-        return LevelCfg(integrate_command=True, spare_tracked_timeouts=True, reassign="histogram")
+        return LevelCfg(
+            integrate_command=True,
+            command_displacement=True,
+            spare_tracked_timeouts=True,
+            reassign="histogram",
+        )
 
     def validate(self) -> None:
         if self.reassign not in REASSIGN:
@@ -104,11 +117,27 @@ class LevelCurriculum:
         """Tile centres (k, 3) worlds `ids` start from, at their current levels."""
         return self.grid.centres[self.level[ids], self.col[ids]]
 
-    def commanded(self, cmd_dist: np.ndarray, last_cmd_xy: np.ndarray, lived_s: np.ndarray, episode_s: float):
-        """The distance each world was told to cover [m] (per the `integrate_command` switch)."""
+    def commanded(
+        self,
+        cmd_dist: np.ndarray,
+        last_cmd_xy: np.ndarray,
+        lived_s: np.ndarray,
+        episode_s: float,
+        cmd_disp: np.ndarray | None = None,
+        last_cmd_world: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The distance each world was told to cover [m] (per the `integrate_command` and
+        `command_displacement` switches): `cmd_dist` ∫|v_cmd| dt [m] and `cmd_disp` (k, 2) ∫ R(ψ) v_cmd dt [m]
+        so far, the last command in the body frame (k, 2) and in the world frame (k, 2) [m/s]. A fall answers
+        for the rest of the episode at the last command."""
+        rest = np.maximum(episode_s - lived_s, 0.0)
+        if self.cfg.command_displacement:
+            if cmd_disp is None or last_cmd_world is None:
+                raise ValueError("curriculum.command_displacement needs the commanded displacement")
+            return np.linalg.norm(cmd_disp + last_cmd_world * rest[:, None], axis=1)
         speed = np.linalg.norm(last_cmd_xy, axis=1)
         if self.cfg.integrate_command:
-            return cmd_dist + speed * np.maximum(episode_s - lived_s, 0.0)
+            return cmd_dist + speed * rest
         return speed * episode_s
 
     def update(
