@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from leglab.core.ground import to_world
+from leglab.core.commands import VelocityCommand
+from leglab.core.config import EnvCfg
+from leglab.core.ground import Ground, to_world
 from leglab.core.terrain import GridCfg, TerrainGrid
 from leglab.core.terrain.levels import LevelCfg, LevelCurriculum
 
@@ -156,3 +158,35 @@ def test_heading_commands_steer_the_yaw_rate_to_a_drawn_heading():
     assert s.sum() >= 10
     np.testing.assert_allclose(c.cmd[s, 2], np.clip(0.5 * err[s], -1.0, 1.0), atol=0.06)
     assert np.all(c.cmd[~s, :2] == 0)
+
+
+def test_the_path_rule_demotes_a_perfect_tracker_of_heading_commands():
+    # the grid's own heading commands, followed exactly for a 20 s episode: the velocity is the command and
+    # the heading turns at the commanded yaw rate; a world's judge then sees where the commands led it
+    n, dt = 2000, 0.02
+    demoted = {}
+    for rule in (
+        LevelCfg(integrate_command=True),
+        LevelCfg(integrate_command=True, command_displacement=True),
+    ):
+        cfg = EnvCfg(terrain="grid", num_envs=n, curriculum=rule)
+        ground = Ground(cfg, np.random.default_rng(0))
+        command = VelocityCommand(cfg.commands, n, "trot", ("trot",), np.random.default_rng(1))
+        command.heading_mode = True
+        ids = np.arange(n)
+        command.sample(ids)
+        yaw = np.random.default_rng(2).uniform(-np.pi, np.pi, n)
+        xy = ground.origin[:, :2].copy()
+        for _ in range(int(cfg.episode_s / dt)):
+            command.tick(dt)
+            command.steer(yaw)
+            yaw = yaw + command.cmd[:, 2] * dt
+            ground.track(command.cmd, command.cmd, yaw, dt)
+            xy += to_world(command.cmd[:, :2], yaw) * dt
+        ground.levels.level[:] = 4
+        ground.judge(ids, xy, command.cmd[:, :2], yaw, np.full(n, cfg.episode_s), np.ones(n, bool), dt)
+        events = ground.levels.take_events()
+        assert events.spared == 0  # no sparing here: the rule alone decides
+        demoted[rule.command_displacement] = events.demoted
+    assert demoted[True] == 0
+    assert demoted[False] > 0.05 * n  # about 12 %: commands that turn back, followed exactly

@@ -12,8 +12,9 @@ Its known flaws, each with a switch (`LevelCfg.fair()` turns them all on):
 - `command_displacement`: the distance asked for is how far from its start a robot that tracked this episode's
   velocity commands would end, |∫ R(ψ) v_cmd dt| with ψ its heading, not the path length ∫|v_cmd| dt. A
   command that turns back (a new heading at a resample, or walking back along it) asks for little distance
-  from the start, and the path-length rule demotes the robot that follows it: 23 % of the grid's episodes
-  for a perfect tracker of its heading commands (`CommandCfg` defaults, 20 s episodes);
+  from the start, and the path-length rule demotes the robot that follows it: 12 % of the grid's episodes
+  for a perfect tracker of its heading commands (`CommandCfg` defaults, 20 s episodes; it ends closer than
+  half its path in 23 %, and walks the 4 m a promotion needs in about half of those);
 - `spare_tracked_timeouts`: a world that timed out while tracking its commands well is never demoted, as one
   told to turn on the spot covers little ground (Isaac Lab #2245, unitree_rl_lab PR #60);
 - `reassign = "histogram"`: a world past the top level goes to a level drawn from its type's current level
