@@ -18,7 +18,7 @@ from ..robots import get_robot
 from . import gaits, imitation, sensing
 from .commands import VelocityCommand
 from .config import EnvCfg
-from .ground import Ground
+from .ground import Ground, to_world
 from .observations import ACTOR_TERMS, DR_TERMS, MAP_TERMS, PRIVILEGED_TERMS, SCAN_TERMS, ObsLayout
 from .randomization import DomainRandomizer
 from .rewards import build_terms
@@ -363,8 +363,7 @@ class VelocityEnv(VecEnv):
         qpos[:, self.qadr] = np.clip(self.q0 + self.a_ff[ids], self.q_low, self.q_high)
         self.loops.close(qpos)
         c, yaw = self.command.cmd[ids], self.heading_target[ids]
-        qvel[:, 0] = c[:, 0] * np.cos(yaw) - c[:, 1] * np.sin(yaw)
-        qvel[:, 1] = c[:, 0] * np.sin(yaw) + c[:, 1] * np.cos(yaw)
+        qvel[:, :2] = to_world(c[:, :2], yaw)
         qvel[:, 5] = c[:, 2]
         self.sim.set_state(ids, qpos, qvel)
         self.sim.ctrl[ids] = qpos[:, self.qadr]

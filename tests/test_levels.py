@@ -67,7 +67,7 @@ def test_a_command_that_turns_back_asks_for_its_displacement_not_its_path():
     dt, steps = 0.02, 1000
     yaw = np.where(np.arange(steps) < steps // 2, 0.0, np.pi)
     cmd = np.tile([[0.5, 0.0]], (steps, 1))
-    disp = sum(to_world(cmd[t : t + 1], yaw[t : t + 1]) * dt for t in range(steps))
+    disp = to_world(cmd, yaw).sum(axis=0, keepdims=True) * dt
     assert np.linalg.norm(disp) == pytest.approx(0.0, abs=1e-6)
     path = np.array([10.0, 10.0])
     cmd_disp = np.stack([disp[0], [10.0, 0.0]])  # the second world's command went straight
