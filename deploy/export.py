@@ -11,6 +11,20 @@ from ..policies.checkpoints import TORCH_IO_LOCK
 from .metadata import deploy_metadata, write_metadata
 
 
+def without_hooks(module: torch.nn.Module) -> torch.nn.Module:
+    """Strip the hooks that rsl_rl's `as_onnx` deep copy carried over from the live actor.
+
+    The lab's hooks apply queued page changes as each layer runs (a save, a checkpoint switch); inside the
+    tracer that work ran mid-trace, and the TorchScript tracer then read a cleared tracing state and segfaulted
+    (a core dump of the soak test: `TracingState::getOutput`). The latent tap's hook would record the dummy
+    input as a latent. The exported graph is the layers alone.
+    """
+    for m in module.modules():
+        for hooks in (m._forward_pre_hooks, m._forward_hooks, m._backward_pre_hooks, m._backward_hooks):
+            hooks.clear()
+    return module
+
+
 def export_onnx(
     actor, env, path: Path, method: str, checkpoint: str, iteration: int, kind: str = "mlp"
 ) -> Path:
@@ -18,7 +32,7 @@ def export_onnx(
     and add its contract. A memory policy's state is explicit: inputs after `obs`, outputs after `actions`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    module = actor.as_onnx(verbose=False).to("cpu").eval()
+    module = without_hooks(actor.as_onnx(verbose=False).to("cpu").eval())
     tmp = path.with_suffix(".onnx.part")
     with TORCH_IO_LOCK, warnings.catch_warnings():
         # the TorchScript exporter takes ~1 s where torch.export's takes ~4 s and prints a page

@@ -11,8 +11,8 @@ import torch
 
 CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
 
-# Two labs in one process: one can export ONNX on its training thread while the other loads a checkpoint;
-# the TorchScript tracer and torch.load together segfaulted once in the soak test, so they take turns.
+# torch.onnx.export keeps process-wide state (it refuses to start while another export runs): two labs in one
+# process export in turn.
 TORCH_IO_LOCK = threading.RLock()
 
 
@@ -40,8 +40,7 @@ def latest_checkpoint(run_dir: Path) -> Path:
 
 def load_checkpoint(path: Path) -> dict:
     try:
-        with TORCH_IO_LOCK:
-            d = torch.load(path, map_location="cpu", weights_only=True)
+        d = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:
         raise CheckpointError(
             f"checkpoint {path} is corrupt or not a leglab checkpoint ({type(e).__name__}: {e})"

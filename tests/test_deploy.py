@@ -75,6 +75,29 @@ def test_every_run_writes_its_contract_and_the_graph_is_the_actor(run):
     assert np.allclose(ours, policy(env.get_observations().apply(lambda _: obs)).numpy(), atol=1e-5)
 
 
+def test_export_runs_none_of_the_live_actors_hooks(tmp_path):
+    """rsl_rl's ONNX copy of the actor is a deep copy, hooks included. The lab hooks its training actor's layers
+    to apply queued page changes; traced, they ran saves and checkpoint switches inside the TorchScript tracer,
+    which then segfaulted in the soak test. The export must trace the layers alone and leave the actor's hooks."""
+    from leglab.app.lab.live import drain_in_layers
+    from leglab.policies.policy import LatentTap
+
+    env = VelocityEnv(EnvCfg(num_envs=1))
+    obs = env.get_observations()
+    actor = build_actor(obs, PPOCfg(), env.num_actions)
+    drained = [0]
+    drain_in_layers(actor, lambda: drained.__setitem__(0, drained[0] + 1))
+    tap = LatentTap(1)  # one world, as the tracer's dummy input: it would pass for a latent sample
+    tap.attach(actor)
+    path = export_onnx(actor, env, tmp_path / "policy.onnx", "inl", "model_0.pt", 0)
+    assert drained[0] == 0, f"the export ran the lab's hook {drained[0]} times"
+    assert tap.latest is None, "the export recorded its dummy input as a latent"
+    assert read_metadata(path)["policy"]["checkpoint"] == "model_0.pt"
+    with torch.inference_mode():
+        actor(obs)
+    assert drained[0] > 0 and tap.latest is not None, "the live actor keeps its hooks"
+
+
 def test_export_rewrites_the_file_and_show_prints_the_tables(run, tmp_path, capsys):
     out = tmp_path / "again.onnx"
     assert main(["export", str(run), "--out", str(out)]) == 0
