@@ -96,6 +96,11 @@ def test_export_runs_none_of_the_live_actors_hooks(tmp_path):
     with torch.inference_mode():
         actor(obs)
     assert drained[0] > 0 and tap.latest is not None, "the live actor keeps its hooks"
+    # any other trace of a copy that still has the lab's hooks (rsl_rl's, a user's) does not drain either
+    drained[0] = 0
+    copy = actor.as_onnx(verbose=False)
+    torch.jit.trace(copy, copy.get_dummy_inputs(), check_trace=False)  # the check reruns it untraced
+    assert drained[0] == 0, "the lab's hook applied changes inside a trace"
 
 
 def test_export_rewrites_the_file_and_show_prints_the_tables(run, tmp_path, capsys):

@@ -48,6 +48,8 @@ def drain_in_layers(net: torch.nn.Module, drain) -> None:
     computed in a backward pass (on the calling thread, as CPU autograd runs)."""
 
     def after_forward(module, args, out) -> None:
+        if torch.jit.is_tracing():  # a traced copy (an export) must never apply the page's changes mid-trace
+            return
         drain()
         out = out[0] if isinstance(out, tuple) else out
         if isinstance(out, torch.Tensor) and out.requires_grad:
