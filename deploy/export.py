@@ -14,10 +14,11 @@ from .metadata import deploy_metadata, write_metadata
 def without_hooks(module: torch.nn.Module) -> torch.nn.Module:
     """Strip the hooks that rsl_rl's `as_onnx` deep copy carried over from the live actor.
 
-    The lab's hooks apply queued page changes as each layer runs (a save, a checkpoint switch); inside the
-    tracer that work ran mid-trace, and the TorchScript tracer then read a cleared tracing state and segfaulted
-    (a core dump of the soak test: `TracingState::getOutput`). The latent tap's hook would record the dummy
-    input as a latent. The exported graph is the layers alone.
+    The lab's hooks apply queued page changes as each layer runs (a save, a checkpoint switch). Left on the
+    copy, they ran that work inside the tracer: a save applied there fails the export, and in the soak test
+    the tracer segfaulted on a cleared tracing state (`TracingState::getOutput`, in a core dump) until the
+    hooks were stripped. The latent tap's hook would record the dummy input as a latent. The exported graph
+    is the layers alone.
     """
     for m in module.modules():
         for hooks in (m._forward_pre_hooks, m._forward_hooks, m._backward_pre_hooks, m._backward_hooks):
