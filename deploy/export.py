@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import threading
 import warnings
 from pathlib import Path
 
 import torch
 
-from ..policies.checkpoints import TORCH_IO_LOCK
 from .metadata import deploy_metadata, write_metadata
+
+# torch.onnx.export keeps process-wide state (it refuses to start while another export runs): two labs in one
+# process export in turn.
+EXPORT_LOCK = threading.RLock()
 
 
 def without_hooks(module: torch.nn.Module) -> torch.nn.Module:
@@ -35,7 +39,7 @@ def export_onnx(
     path.parent.mkdir(parents=True, exist_ok=True)
     module = without_hooks(actor.as_onnx(verbose=False).to("cpu").eval())
     tmp = path.with_suffix(".onnx.part")
-    with TORCH_IO_LOCK, warnings.catch_warnings():
+    with EXPORT_LOCK, warnings.catch_warnings():
         # the TorchScript exporter takes ~1 s where torch.export's takes ~4 s and prints a page
         warnings.simplefilter("ignore")
         torch.onnx.export(

@@ -4,16 +4,11 @@ from __future__ import annotations
 
 import json
 import re
-import threading
 from pathlib import Path
 
 import torch
 
 CKPT_RE = re.compile(r"^model_(\d+)\.pt$")
-
-# torch.onnx.export keeps process-wide state (it refuses to start while another export runs): two labs in one
-# process export in turn.
-TORCH_IO_LOCK = threading.RLock()
 
 
 class CheckpointError(RuntimeError):
