@@ -69,7 +69,7 @@ class Serve(Task):
             self.record_hz,
             self.record_max_gb,
             Access.for_host(self.host, self.view_only, self.token),
-            self.ppo_cfg(),
+            self.ppo_cfg(cfg),
             self.stream_cpu,
             not self.stream_in_thread,
         )

@@ -215,7 +215,8 @@ class Bench:
     json: bool = False
 
     def __call__(self) -> None:
-        ppo = PPOCfg.for_policy(self.policy, **policy_sizes(self))
+        task = EnvCfg(robot=self.robot, robot_cfg=self.robot_cfg and str(self.robot_cfg))
+        ppo = PPOCfg.for_task(task, self.policy, **policy_sizes(self))  # what `leglab train` would train
         if self.browser:
             from .bench.browser import browser_bench, print_browser_bench
 

@@ -60,7 +60,7 @@ class Task:
     samples); off, it walks blind"""
     hidden_dims: tuple[int, ...] | None = None
     """widths of the actor's and the critic's hidden layers (mlp, oracle, and lstm's layers after its memory);
-    default 128 128 128"""
+    default 64 64 64 for an MLP on the plain task (one gait, a preset ground, no DR), else 128 128 128"""
     memory_dim: int | None = None
     """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
     blocks: int | None = None
@@ -70,11 +70,14 @@ class Task:
     memory: int | None = None
     """steps a transformer reads back (Transformer-XL's memory, the window's length); default 8 (Table 1)"""
 
-    def ppo_cfg(self) -> PPOCfg:
+    def ppo_cfg(self, env: EnvCfg | None = None) -> PPOCfg:
+        """PPO for this task (`PPOCfg.for_task` on `env`, by default this task's `env_cfg()`) with the flags'
+        sizes."""
         ablations = (self.no_estimator, self.no_regression, self.no_wm)
         if any(ablations) and self.policy != "huwo":
             raise ValueError("--no-estimator, --no-regression and --no-wm ablate huwo: add --policy huwo")
-        return PPOCfg.for_policy(
+        return PPOCfg.for_task(
+            env or self.env_cfg(),
             self.policy,
             estimator=not (self.no_estimator or self.no_wm),
             regression=not (self.no_regression or self.no_wm),
@@ -162,7 +165,8 @@ class Train(Task):
             raise ValueError(f"--env-steps must be positive, got {self.env_steps}")
         if self.minutes is not None and self.minutes <= 0:
             raise ValueError(f"--minutes must be positive, got {self.minutes}")
-        cfg, ppo = self.env_cfg(), self.ppo_cfg()
+        cfg = self.env_cfg()
+        ppo = self.ppo_cfg(cfg)
         get_method(self.method)
         name = self.run_name(self.action if self.method == "inl" else self.method)
         if self.teacher is not None:

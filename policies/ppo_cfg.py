@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+
+from ..core.config import EnvCfg
+from ..core.terrain import is_preset
 
 POLICIES = {
     "mlp": "an MLP on the proprioceptive observation",
@@ -12,6 +15,37 @@ POLICIES = {
     "oracle": "an MLP that also sees the privileged observation (ground heights, friction, pushes)",
 }
 """the policy families of `leglab train --policy`"""
+
+SMALL_UPDATE = {"hidden_dims": [64, 64, 64], "num_learning_epochs": 2, "num_mini_batches": 8}
+"""PPO for an MLP on the plain task (`is_plain`: the default trot): 64-wide layers and two passes over each
+rollout in 8 minibatches, instead of 128 wide and 4 × 4. Measured on the trot (reports/inl_vs_iml/NOTES.md, "The
+PPO loop"): the update takes 0.16-0.19 s of an iteration instead of 0.40-0.43 s, and the trot met its gait
+target at 0.63, 0.63 and 0.75 M env steps (seeds 0-2)"""
+
+
+RUN_SHAPE = (
+    "policy",
+    "hidden_dims",
+    "memory_dim",
+    "memory",
+    "blocks",
+    "heads",
+    "num_learning_epochs",
+    "num_mini_batches",
+)
+"""the fields a resumed run keeps from its own config: its checkpoint's shapes and its update"""
+
+
+def is_plain(env: EnvCfg) -> bool:
+    """The task `SMALL_UPDATE` was measured on: the built-in quadruped, one gait, a preset ground, no DR (the
+    default trot and its single-gait siblings). Other robots keep the general update until measured."""
+    one_gait = len(env.commands.gaits) <= 1
+    return (
+        env.robot == "quadruped"
+        and one_gait
+        and not env.dr.enabled
+        and is_preset(env.terrain, env.terrain_level)
+    )
 
 
 @dataclass
@@ -71,6 +105,19 @@ class PPOCfg:
             raise ValueError(f"unknown policy {policy!r}; policies: {', '.join(POLICIES)}")
         base = {"huwo": {"learning_rate": 1e-4, "entropy_coef": 1e-5}}.get(policy, {})
         return PPOCfg(policy=policy, **(base | overrides))
+
+    @staticmethod
+    def for_task(env: EnvCfg, policy: str = "mlp", **overrides) -> PPOCfg:
+        """The defaults for training `policy` on `env`: the plain task takes `SMALL_UPDATE`; terrain types and
+        the grid, several gaits, DR, other robots and the other families keep `for_policy`'s. `overrides` win
+        over both."""
+        small = SMALL_UPDATE if policy == "mlp" and is_plain(env) else {}
+        return PPOCfg.for_policy(policy, **(small | overrides))
+
+    def resumed_as(self, saved: dict) -> PPOCfg:
+        """This config with the networks and the update a run was trained with (`saved`, its config.json's
+        "ppo"), so a resumed run goes on as it began, also after the defaults changed."""
+        return replace(self, **{k: saved[k] for k in RUN_SHAPE if k in saved})
 
     @property
     def height_scan(self) -> bool:

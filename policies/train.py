@@ -17,7 +17,7 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
-from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, save_atomic
+from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, load_run_config, save_atomic
 from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
@@ -119,6 +119,8 @@ class Trainer:
         teacher: Path | None = None,
     ):
         """`teacher`: a PPO run whose actor is distilled into a student of `ppo.policy` (policies.distill)."""
+        if resume and list_checkpoints(Path(run_dir)) and (Path(run_dir) / "config.json").is_file():
+            ppo = ppo.resumed_as(load_run_config(Path(run_dir))["ppo"])
         self.env_cfg, self.ppo, self.run_dir = configure(method, env_cfg), ppo, Path(run_dir)
         self.method = method
         self.run_dir.mkdir(parents=True, exist_ok=True)

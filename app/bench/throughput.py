@@ -133,7 +133,7 @@ def train_sps(
     from ..lab.session import SHOWN_WORLDS, follow_training, record_session
 
     with tempfile.TemporaryDirectory() as d:
-        trainer = Trainer(cfg, ppo or PPOCfg(), Path(d), quiet=True)
+        trainer = Trainer(cfg, ppo or PPOCfg.for_task(cfg), Path(d), quiet=True)
         recorder = None
         if record:
             stream, recorder = record_session(
@@ -192,6 +192,8 @@ def sgemm_gflops(seconds: float = 1.0) -> float:
 def policy_cost(cfg: EnvCfg, iterations: int, ppo: PPOCfg, train: float, parts: dict) -> dict:
     """The MLP's training timed beside another policy family's, and where each one's time goes."""
     mlp_parts: dict = {}
+    # the MLP at the sizes every task but the plain flat one trains (3 × 128, 4 × 4): the memory policies'
+    # comparison is on the terrain grid (issue 17), where that is the MLP they stand beside
     mlp = train_sps(cfg, iterations, parts=mlp_parts, ppo=PPOCfg())
     gflops = sgemm_gflops()
     mlp_s = PPOCfg().num_steps_per_env * cfg.num_envs / mlp
@@ -235,9 +237,9 @@ def run_bench(
     timed in this run on the same task (the height scan on for both when that policy reads it)."""
     if num_envs <= 0:
         raise ValueError(f"the number of worlds must be positive, got {num_envs}")
-    ppo = ppo or PPOCfg()
     desc = get_robot(robot, robot_cfg)
     cfg = EnvCfg(robot=robot, robot_cfg=robot_cfg, num_envs=num_envs, gait=default_gait(desc.num_feet))
+    ppo = ppo or PPOCfg.for_task(cfg)
     cfg.height_scan = ppo.height_scan
     cfg.validate()
     lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)

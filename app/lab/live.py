@@ -98,7 +98,7 @@ class Lab:
         if run_dir is None:
             cfg = train_cfg or EnvCfg()
             robot = get_robot(cfg.robot, cfg.robot_cfg).name
-            ppo = ppo or PPOCfg()
+            ppo = ppo or PPOCfg.for_task(cfg)
             kind = "" if ppo.policy == "mlp" else f"_{ppo.policy}"
             self.run_dir = self.runs_root / f"lab_{robot}_{cfg.gait_label}_{cfg.action.kind}{kind}"
             self.trainer = Trainer(cfg, ppo, self.run_dir, quiet=True)
