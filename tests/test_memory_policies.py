@@ -297,6 +297,22 @@ def test_the_ranking_target_compares_huwo_with_mlp_lstm_and_oracle():
     assert ranking({"stairs": {"mlp": 0.3}, "discrete": {}}) == {}, "not judged without the four methods"
 
 
+def test_the_ablation_paragraph_compares_only_what_was_trained():
+    from leglab.app.outputs.huwo_plots import ablation_table
+    from leglab.app.outputs.huwo_report import TERRAINS
+
+    def summary(vx: dict[str, float]) -> dict:
+        return {
+            "methods": {m: {"final_mean_level": 1.0} for m in vx},
+            "vx_error_median": {t: dict(vx) for t in TERRAINS},
+        }
+
+    lone = "\n".join(ablation_table(summary({"mlp": 0.3, "huwo": 0.2})))
+    assert "no comparison" in lone and "as in the paper" not in lone, "one variant is not the paper's finding"
+    two = "\n".join(ablation_table(summary({"huwo": 0.25, "huwo_no_wm": 0.2})))
+    assert "huwo_no_wm's is the lowest, unlike the paper, by 0.050 m/s" in two
+
+
 @pytest.mark.slow
 def test_a_student_with_memory_learns_its_privileged_teachers_actions_and_latent(tmp_path):
     from leglab.app.cli import compare_with_teacher

@@ -249,6 +249,11 @@ def ablation_table(s: dict) -> list[str]:
     for m in names:
         cells = [_f(vx[t].get(m)) for t in TERRAINS]
         out.append(f"| {m} | {_f(s['methods'][m]['final_mean_level'], 2)} | " + " | ".join(cells) + " |")
+    if len(names) < 2:  # a lone model compared with nothing is not the paper's finding
+        return out + [
+            "",
+            f"Only {names[0]} of huwo and its ablations was trained in this run (`--methods`): no comparison.",
+        ]
     mean = {m: float(np.nanmean([vx[t][m] for t in TERRAINS])) for m in names}
     best = _best(mean)
     out += [
@@ -259,6 +264,6 @@ def ablation_table(s: dict) -> list[str]:
         + f": {best}'s "
         "is the lowest, "
         + ("as in the paper" if best == "huwo" else "unlike the paper")
-        + (f", by {sorted(mean.values())[1] - mean[best]:.3f} m/s over the next." if len(mean) > 1 else "."),
+        + f", by {sorted(mean.values())[1] - mean[best]:.3f} m/s over the next.",
     ]
     return out
