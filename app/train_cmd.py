@@ -60,7 +60,8 @@ class Task:
     samples); off, it walks blind"""
     hidden_dims: tuple[int, ...] | None = None
     """widths of the actor's and the critic's hidden layers (mlp, oracle, and lstm's layers after its memory);
-    default 64 64 64 for an MLP on the plain task (one gait, a preset ground, no DR), else 128 128 128"""
+    default 64 64 64 for an MLP on the plain trot (the built-in quadruped, one gait, a preset ground, no DR),
+    else 128 128 128"""
     memory_dim: int | None = None
     """a memory policy's latent width (LSTM hidden state, transformer embedding); default 128 (Table 1)"""
     blocks: int | None = None
