@@ -119,7 +119,8 @@ class Trainer:
         teacher: Path | None = None,
     ):
         """`teacher`: a PPO run whose actor is distilled into a student of `ppo.policy` (policies.distill)."""
-        if resume and list_checkpoints(Path(run_dir)) and (Path(run_dir) / "config.json").is_file():
+        resuming = resume and bool(list_checkpoints(Path(run_dir)))
+        if resuming and (Path(run_dir) / "config.json").is_file():
             ppo = ppo.resumed_as(load_run_config(Path(run_dir))["ppo"])
         self.env_cfg, self.ppo, self.run_dir = configure(method, env_cfg), ppo, Path(run_dir)
         self.method = method
@@ -149,7 +150,7 @@ class Trainer:
         self.runner.logger.git_status_repos = []
         self.listeners: list[Callable[[IterationStats], None]] = []
         self.resumed_from: Path | None = None
-        if resume and list_checkpoints(self.run_dir):
+        if resuming:
             self.resumed_from = latest_checkpoint(self.run_dir)
             self.runner.load(str(self.resumed_from))
             self.runner.current_learning_iteration += 1
