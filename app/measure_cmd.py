@@ -176,7 +176,8 @@ class Bench:
     """with a robot file: its override file"""
     num_envs: int = 512
     seconds: float = 5.0
-    """measuring time per stage [s]"""
+    """measuring time per stage [s]; the physics limit and the env step are timed in turns with the PPO
+    iterations, this long in all"""
     iterations: int = 6
     """PPO iterations to time"""
     viewer: bool = False

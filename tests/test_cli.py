@@ -181,9 +181,12 @@ def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny
 
 def test_bench_splits_an_iteration_into_rollout_and_update(capsys):
     """The figures the PPO-loop ratio is read from: a rollout that holds at least the physics, an update,
-    and the ceiling that update leaves, which no measured ratio can pass."""
+    and the ceiling that update leaves, which no measured ratio can pass. The limit is timed in turns with the
+    iterations, one turn each, so the ratio is that of two figures taken in the same seconds."""
     assert main(["bench", "--num-envs", "32", "--seconds", "0.3", "--iterations", "2", "--json"]) == 0
     res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert res["train_ratio"] == pytest.approx(res["train_sps"] / res["limit_sps"])
+    assert len(res["train_ratio_turns"]) == 2 and all(0 < r < 1.5 for r in res["train_ratio_turns"])
     assert res["collect_s_per_it"] > 0 and res["update_s_per_it"] > 0
     assert 0 < res["update_share"] < 1
     assert res["train_ratio"] <= res["ratio_ceiling_with_this_update"] * 1.1

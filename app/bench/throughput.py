@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco.batch
@@ -28,15 +29,10 @@ def _timed(fn, seconds: float) -> tuple[int, float]:
     return n, time.perf_counter() - t0
 
 
-def limit_sps(
-    robot: str,
-    num_envs: int,
-    decimation: int,
-    seconds: float,
-    bound: float | None = None,
-    robot_cfg: str | None = None,
-) -> float:
-    """Batch stepping of the same model on all cores at the same decimation, nothing else.
+def limit_stepper(
+    robot: str, num_envs: int, decimation: int, bound: float | None = None, robot_cfg: str | None = None
+) -> Callable[[], None]:
+    """One env step of batch physics on the robot's model on all cores at `decimation`, nothing else.
 
     With `bound`, joint targets are q0 + bound·tanh(N(0, 1)), drawn ahead of time: the same target
     distribution the env bench's random actions give, so contacts cost the same in both.
@@ -57,7 +53,19 @@ def limit_sps(
             ctrl[:] = targets[next(i) % 8]
         b.step(nstep=decimation)
 
-    n, dt = _timed(step, seconds)
+    return step
+
+
+def limit_sps(
+    robot: str,
+    num_envs: int,
+    decimation: int,
+    seconds: float,
+    bound: float | None = None,
+    robot_cfg: str | None = None,
+) -> float:
+    """The physics limit (`limit_stepper`) over `seconds` [env steps/s]."""
+    n, dt = _timed(limit_stepper(robot, num_envs, decimation, bound, robot_cfg), seconds)
     return n * num_envs / dt
 
 
@@ -110,24 +118,35 @@ def terrain_bench(robot: str, num_envs: int, seconds: float, iterations: int) ->
     }
 
 
-def env_sps(cfg: EnvCfg, seconds: float) -> float:
+def env_stepper(cfg: EnvCfg) -> Callable[[], None]:
+    """One step of the whole env (observations, rewards, resets) with random actions."""
     env = VelocityEnv(cfg)
     gen = torch.Generator().manual_seed(0)
     actions = [torch.randn(env.num_envs, env.num_actions, generator=gen) for _ in range(8)]
     i = iter(range(10**12))
-    n, dt = _timed(lambda: env.step(actions[next(i) % 8]), seconds)
-    return n * env.num_envs / dt
+    return lambda: env.step(actions[next(i) % 8])
+
+
+def env_sps(cfg: EnvCfg, seconds: float) -> float:
+    n, dt = _timed(env_stepper(cfg), seconds)
+    return n * cfg.num_envs / dt
 
 
 def train_sps(
-    cfg: EnvCfg, iterations: int, record: bool = False, parts: dict | None = None, ppo: PPOCfg | None = None
+    cfg: EnvCfg,
+    iterations: int,
+    record: bool = False,
+    parts: dict | None = None,
+    ppo: PPOCfg | None = None,
+    between: Callable[[], None] | None = None,
 ) -> float:
     """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
     `parts`, when given, receives the mean seconds per iteration of the rollout and of the update, and the
     networks' floating-point work per iteration in each (`rollout_gflop_per_it`, `update_gflop_per_it`,
-    counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention).
+    counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention), and each
+    iteration's own seconds (`iteration_s`). `between` runs after every iteration, off the clock.
     """
     from ...core.recording import fresh_session_path
     from ..lab.session import SHOWN_WORLDS, follow_training, record_session
@@ -145,16 +164,58 @@ def train_sps(
         else:
             parts |= count_flops(trainer)
         times: list[tuple[float, float]] = []
-        trainer.listeners.append(lambda s: times.append((s.collect_s, s.learn_s)))
-        t0 = time.perf_counter()
+        walls: list[float] = []
+        off_clock = [0.0, time.perf_counter()]  # seconds spent in `between`, and when the last one ended
+
+        def after(s) -> None:
+            now = time.perf_counter()
+            times.append((s.collect_s, s.learn_s))
+            walls.append(now - off_clock[1])
+            if between is not None:
+                between()
+            off_clock[1] = time.perf_counter()
+            off_clock[0] += off_clock[1] - now
+
+        trainer.listeners.append(after)
+        t0 = off_clock[1] = time.perf_counter()
         trainer.run(iterations=iterations)
-        dt = time.perf_counter() - t0
+        dt = time.perf_counter() - t0 - off_clock[0]
         if parts is not None and times:
             parts["collect_s_per_it"] = float(np.mean([c for c, _ in times]))
             parts["update_s_per_it"] = float(np.mean([u for _, u in times]))
+            parts["iteration_s"] = walls
         if recorder is not None:
             recorder.close()
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
+
+
+def in_turns(
+    cfg: EnvCfg, iterations: int, seconds: float, ppo: PPOCfg, parts: dict
+) -> tuple[float, float, float]:
+    """The physics limit, the env step and the PPO loop, measured in turns: after each training iteration,
+    `seconds` / `iterations` of the limit, then as long of the env step. This machine's physics speed drifts
+    (measured: a 5 s limit of 13.4k env steps/s and of 22.7k a minute apart, on an idle 2-core machine), so
+    stages timed one after another gave ratios of 0.41-0.93 for one build; in turns all three share the drift.
+    `parts` also gets each turn's own PPO-loop ratio (`train_ratio_turns`)."""
+    burst = seconds / iterations
+    limit = limit_stepper(cfg.robot, cfg.num_envs, cfg.decimation, cfg.action.bound, cfg.robot_cfg)
+    env = env_stepper(cfg)
+    done = {"limit": [0, 0.0], "env": [0, 0.0], "turns": []}
+
+    def turn() -> None:
+        for name, step in (("limit", limit), ("env", env)):
+            n, dt = _timed(step, burst)
+            done[name][0] += n
+            done[name][1] += dt
+            if name == "limit":
+                done["turns"].append(n * cfg.num_envs / dt)
+
+    train = train_sps(cfg, iterations, parts=parts, ppo=ppo, between=turn)
+    per_it = ppo.num_steps_per_env * cfg.num_envs
+    parts["train_ratio_turns"] = [
+        per_it / w / lim for w, lim in zip(parts.pop("iteration_s"), done["turns"], strict=True)
+    ]
+    return tuple(n * cfg.num_envs / dt for n, dt in (done["limit"], done["env"])) + (train,)
 
 
 def count_flops(trainer: Trainer) -> dict[str, float]:
@@ -242,11 +303,9 @@ def run_bench(
     ppo = ppo or PPOCfg.for_task(cfg)
     cfg.height_scan = ppo.height_scan
     cfg.validate()
-    lim = limit_sps(robot, num_envs, cfg.decimation, seconds, bound=cfg.action.bound, robot_cfg=robot_cfg)
     standing = limit_sps(robot, num_envs, cfg.decimation, seconds, robot_cfg=robot_cfg)
-    env = env_sps(cfg, seconds)
     parts: dict = {}
-    train = train_sps(cfg, iterations, parts=parts, ppo=ppo)
+    lim, env, train = in_turns(cfg, iterations, seconds, ppo, parts)
     per_it = ppo.num_steps_per_env * num_envs
     res = {
         "limit_sps": lim,
@@ -298,6 +357,12 @@ def print_bench(res: dict) -> None:
         f" ({100 * res['update_share']:.0f} %); with this update the ratio cannot pass"
         f" {res['ratio_ceiling_with_this_update']:.2f}"
     )
+    turns = res.get("train_ratio_turns") or []
+    if turns:
+        print(
+            f"  timed in turns with the limit, one after each iteration: ratios {min(turns):.2f}-{max(turns):.2f}"
+            f" (median {float(np.median(turns)):.2f})"
+        )
     if "mlp_train_sps" in res:
         print(
             f"MLP PPO loop  : {res['mlp_train_sps']:10.0f} env steps/s  ({res['policy']} keeps"
