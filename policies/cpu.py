@@ -1,49 +1,8 @@
-"""PPO on a few CPU cores: torch's threads in an iteration, and the optimizer's path.
-
-MuJoCo's batch steps the worlds on every core, and the rollout's forwards are small (one row per world): on
-two threads each of their ops wakes torch's second OpenMP worker (leglab sets OMP_WAIT_POLICY=PASSIVE) on a
-core the physics wants. Measured on 2 cores with trainers alternating an iteration at a time in one process
-(reports/inl_vs_iml/NOTES.md, "The PPO loop"), a one-thread rollout collected 0.09-0.14 s faster per
-iteration of 12,288 steps. The update has no physics beside it and its minibatches are large enough to
-share, so it keeps every thread.
-"""
+"""PPO on a few CPU cores: rsl_rl's optimizer on torch's multi-tensor path."""
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
-
 import torch
-
-ROLLOUT_THREADS = 1
-"""torch threads while the worlds step and the policy acts"""
-
-
-@contextlib.contextmanager
-def rollout_threads(alg) -> Iterator[None]:
-    """Within this block, torch runs on `ROLLOUT_THREADS` except inside `alg.update`, which gets the threads
-    torch had on entry. The thread count is restored on exit, also when training raises."""
-    full = torch.get_num_threads()
-    own = "update" in vars(alg)  # already wrapped by someone (the bench's FLOP counter): put theirs back
-    update = alg.update
-
-    def update_on_all_threads(*args, **kwargs):
-        torch.set_num_threads(full)
-        try:
-            return update(*args, **kwargs)
-        finally:
-            torch.set_num_threads(ROLLOUT_THREADS)
-
-    alg.update = update_on_all_threads
-    torch.set_num_threads(ROLLOUT_THREADS)
-    try:
-        yield
-    finally:
-        if own:
-            alg.update = update
-        else:
-            del alg.update
-        torch.set_num_threads(full)
 
 
 def foreach_adam(alg) -> None:
