@@ -194,7 +194,7 @@ def in_turns(
 ) -> tuple[float, float, float]:
     """The physics limit, the env step and the PPO loop, measured in turns: after each training iteration,
     `seconds` / `iterations` of the limit, then as long of the env step. This machine's physics speed drifts
-    (measured: a 5 s limit of 13.4k env steps/s and of 22.7k a minute apart, on an idle 2-core machine), so
+    (measured: 5 s limits of 13.4k and of 22.7k env steps/s minutes apart, on an idle 2-core machine), so
     stages timed one after another gave ratios of 0.41-0.93 for one build; in turns all three share the drift.
     `parts` also gets each turn's own PPO-loop ratio (`train_ratio_turns`)."""
     burst = seconds / iterations
