@@ -216,14 +216,13 @@ class Bench:
     json: bool = False
 
     def __call__(self) -> None:
-        task = EnvCfg(robot=self.robot, robot_cfg=self.robot_cfg and str(self.robot_cfg))
-        ppo = PPOCfg.for_task(task, self.policy, **policy_sizes(self))  # what `leglab train` would train
+        cfg = EnvCfg(
+            robot=self.robot, robot_cfg=self.robot_cfg and str(self.robot_cfg), num_envs=self.num_envs
+        )
+        ppo = PPOCfg.for_task(cfg, self.policy, **policy_sizes(self))  # what `leglab train` would train
         if self.browser:
             from .bench.browser import browser_bench, print_browser_bench
 
-            cfg = EnvCfg(
-                robot=self.robot, robot_cfg=self.robot_cfg and str(self.robot_cfg), num_envs=self.num_envs
-            )
             res = browser_bench(
                 cfg,
                 changes=self.changes,

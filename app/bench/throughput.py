@@ -138,15 +138,15 @@ def train_sps(
     record: bool = False,
     parts: dict | None = None,
     ppo: PPOCfg | None = None,
-    between: Callable[[], None] | None = None,
+    between: Callable[[float], None] | None = None,
 ) -> float:
     """Env steps per second of rsl_rl's collection + update, over `iterations` after one warm-up.
 
     With `record`, the session recorder takes every step of the 16 shown worlds, as `leglab train` does.
     `parts`, when given, receives the mean seconds per iteration of the rollout and of the update, and the
     networks' floating-point work per iteration in each (`rollout_gflop_per_it`, `update_gflop_per_it`,
-    counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention), and each
-    iteration's own seconds (`iteration_s`). `between` runs after every iteration, off the clock.
+    counted by torch's FlopCounterMode over the warm-up iteration: matrix products and attention). `between`
+    runs after every iteration, off the clock, with that iteration's own seconds.
     """
     from ...core.recording import fresh_session_path
     from ..lab.session import SHOWN_WORLDS, follow_training, record_session
@@ -164,26 +164,25 @@ def train_sps(
         else:
             parts |= count_flops(trainer)
         times: list[tuple[float, float]] = []
-        walls: list[float] = []
-        off_clock = [0.0, time.perf_counter()]  # seconds spent in `between`, and when the last one ended
+        off_clock = 0.0  # seconds spent in `between`
+        last = 0.0  # when the last iteration's `between` ended
 
         def after(s) -> None:
+            nonlocal off_clock, last
             now = time.perf_counter()
             times.append((s.collect_s, s.learn_s))
-            walls.append(now - off_clock[1])
             if between is not None:
-                between()
-            off_clock[1] = time.perf_counter()
-            off_clock[0] += off_clock[1] - now
+                between(now - last)
+            last = time.perf_counter()
+            off_clock += last - now
 
         trainer.listeners.append(after)
-        t0 = off_clock[1] = time.perf_counter()
+        t0 = last = time.perf_counter()
         trainer.run(iterations=iterations)
-        dt = time.perf_counter() - t0 - off_clock[0]
+        dt = time.perf_counter() - t0 - off_clock
         if parts is not None and times:
             parts["collect_s_per_it"] = float(np.mean([c for c, _ in times]))
             parts["update_s_per_it"] = float(np.mean([u for _, u in times]))
-            parts["iteration_s"] = walls
         if recorder is not None:
             recorder.close()
         return iterations * trainer.ppo.num_steps_per_env * cfg.num_envs / dt
@@ -200,22 +199,23 @@ def in_turns(
     burst = seconds / iterations
     limit = limit_stepper(cfg.robot, cfg.num_envs, cfg.decimation, cfg.action.bound, cfg.robot_cfg)
     env = env_stepper(cfg)
-    done = {"limit": [0, 0.0], "env": [0, 0.0], "turns": []}
+    per_it = ppo.num_steps_per_env * cfg.num_envs
+    limits: list[tuple[int, float]] = []  # (steps, seconds) of each turn's limit burst
+    envs: list[tuple[int, float]] = []
+    ratios: list[float] = []
 
-    def turn() -> None:
-        for name, step in (("limit", limit), ("env", env)):
-            n, dt = _timed(step, burst)
-            done[name][0] += n
-            done[name][1] += dt
-            if name == "limit":
-                done["turns"].append(n * cfg.num_envs / dt)
+    def turn(iteration_s: float) -> None:
+        limits.append(_timed(limit, burst))
+        envs.append(_timed(env, burst))
+        n, dt = limits[-1]
+        ratios.append(per_it / iteration_s / (n * cfg.num_envs / dt))
+
+    def sps(turns: list[tuple[int, float]]) -> float:
+        return sum(n for n, _ in turns) * cfg.num_envs / sum(dt for _, dt in turns)
 
     train = train_sps(cfg, iterations, parts=parts, ppo=ppo, between=turn)
-    per_it = ppo.num_steps_per_env * cfg.num_envs
-    parts["train_ratio_turns"] = [
-        per_it / w / lim for w, lim in zip(parts.pop("iteration_s"), done["turns"], strict=True)
-    ]
-    return tuple(n * cfg.num_envs / dt for n, dt in (done["limit"], done["env"])) + (train,)
+    parts["train_ratio_turns"] = ratios
+    return sps(limits), sps(envs), train
 
 
 def count_flops(trainer: Trainer) -> dict[str, float]:
