@@ -278,6 +278,9 @@ class VelocityEnv(VecEnv):
             self.episode_sums[term.name] += r
             reward += r
         reward *= self.cfg.rewards.scale
+        if not np.isfinite(reward).all():
+            bad = [k for k, r in self.last_rewards.items() if not np.isfinite(r).all()]
+            raise ValueError(f"reward terms {bad} gave NaN or inf in worlds whose physics is sound")
 
         terminated = (self.sensordata[:, self.trunk_idx[0]] > 1.0) | (self.up_z < self.cfg.max_tilt_cos)
         terminated |= self.height < self.min_height
@@ -459,6 +462,8 @@ class VelocityEnv(VecEnv):
     def _observations(self) -> TensorDict:
         clean = self.actor_obs.compute(self.state)
         privileged = self.privileged_obs.compute(self.state)
+        self.actor_obs.require_finite(clean)
+        self.privileged_obs.require_finite(privileged)
         critic = torch.from_numpy(np.concatenate([clean, privileged], axis=1))
         actor = torch.from_numpy(self.dr.noisy(clean, self.actor_obs) if self.dr is not None else clean)
         groups = {"actor": actor, "critic": critic, "privileged": torch.from_numpy(privileged)}

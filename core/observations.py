@@ -103,6 +103,18 @@ class ObsLayout:
         ]
         return np.concatenate(parts, axis=1, dtype=np.float32)
 
+    def require_finite(self, x: np.ndarray) -> None:
+        """Raise naming the terms whose columns of `x` (N, dim) hold a NaN or an infinity. The env checks its
+        own outputs in numpy (rsl_rl's check, off in `PPOCfg.to_rsl_rl`, cost 0.7 ms a step in torch ops)."""
+        if np.isfinite(x).all():
+            return
+        bad = [n for n, s in self.slices.items() if not np.isfinite(x[:, s]).all()]
+        worlds = np.flatnonzero(~np.isfinite(x).all(axis=1))
+        raise ValueError(
+            f"observation terms {bad} hold NaN or inf in worlds {worlds[:8].tolist()}: a term's fault or a "
+            "corrupt per-world parameter, since a world whose physics broke is reset before any term reads it"
+        )
+
     def describe(self) -> list[dict]:
         """The layout as data: name, columns and scale of each term (for configs and exports)."""
         return [

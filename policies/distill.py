@@ -102,5 +102,5 @@ def distillation_cfg(student: PPOCfg, teacher: PPOCfg) -> dict:
             "latent_coef": 1.0,
         },
         "logger": "tensorboard",
-        "check_for_nan": True,
+        "check_for_nan": False,  # VelocityEnv checks its outputs in numpy, naming the term
     }

@@ -205,7 +205,7 @@ class PPOCfg:
                 "use_clipped_value_loss": True,
             },
             "logger": "tensorboard",
-            "check_for_nan": True,
+            "check_for_nan": False,  # VelocityEnv checks its outputs in numpy, naming the term
         }
 
     def to_dict(self) -> dict:

@@ -97,6 +97,19 @@ def test_nan_world_resets_is_counted_and_training_goes_on():
     env.step(torch.zeros(8, 12))
 
 
+def test_a_term_that_gives_nan_is_named_not_passed_to_training():
+    env = small_env()
+    # a corrupt per-world parameter the critic reads, in a world whose physics is sound
+    env.friction[2] = np.nan
+    with pytest.raises(ValueError, match=r"observation terms \['friction'\] .* worlds \[2\]"):
+        env.step(torch.zeros(8, 12))
+    env = small_env()
+    t = env.reward_terms[0]
+    env.reward_terms[0] = t._replace(fn=lambda s, **k: np.where(np.arange(8) == 5, np.nan, 0.0))
+    with pytest.raises(ValueError, match=rf"reward terms \['{t.name}'\]"):
+        env.step(torch.zeros(8, 12))
+
+
 def test_observation_groups_and_time_outs():
     env = small_env(episode_s=0.1)
     obs = env.get_observations()
