@@ -18,7 +18,7 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, load_run_config, save_atomic
-from .cpu import foreach_adam
+from .cpu import foreach_adam, rollout_threads
 from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
@@ -337,10 +337,11 @@ class Trainer:
         self.stop_requested = False
         self.t0 = time.perf_counter()
         try:
-            self.runner.learn(
-                10**9 if self.budget_s is not None else self.budget_it,
-                init_at_random_ep_len=self.resumed_from is None,
-            )
+            with rollout_threads(self.runner.alg):
+                self.runner.learn(
+                    10**9 if self.budget_s is not None else self.budget_it,
+                    init_at_random_ep_len=self.resumed_from is None,
+                )
         except _BudgetReached:
             pass
         if not self.quiet:

@@ -1,10 +1,12 @@
-"""The PPO loop's CPU settings (issue 19): rsl_rl's Adam rebuilt on torch's multi-tensor path, bit for bit the
-same."""
+"""The PPO loop's CPU settings (issue 19): a one-thread rollout beside the physics, an update on every thread,
+and rsl_rl's Adam rebuilt on torch's multi-tensor path; all bit for bit the same learning."""
 
+import pytest
 import torch
 
 from leglab.core.config import EnvCfg
-from leglab.policies.cpu import foreach_adam
+from leglab.policies import cpu
+from leglab.policies.cpu import ROLLOUT_THREADS, foreach_adam
 from leglab.policies.ppo_cfg import PPOCfg
 from leglab.policies.train import Trainer
 
@@ -12,6 +14,48 @@ from leglab.policies.train import Trainer
 def tiny_trainer(path) -> Trainer:
     cfg = EnvCfg(num_envs=8)
     return Trainer(cfg, PPOCfg.for_task(cfg, num_steps_per_env=4), path, quiet=True)
+
+
+def test_the_rollout_runs_on_one_thread_and_the_update_on_all_of_them(tmp_path):
+    full = torch.get_num_threads()
+    tr = tiny_trainer(tmp_path / "run")
+    alg, seen = tr.runner.alg, {"act": set(), "update": set()}
+    act, update = alg.act, alg.update
+
+    def counted(name, fn):
+        def run(*args, **kwargs):
+            seen[name].add(torch.get_num_threads())
+            return fn(*args, **kwargs)
+
+        return run
+
+    alg.act, alg.update = counted("act", act), counted("update", update)
+    wrapped = alg.update
+    tr.run(iterations=2)
+    assert seen == {"act": {ROLLOUT_THREADS}, "update": {full}}
+    assert torch.get_num_threads() == full  # what the process had, back after training
+
+    def fail(stats):
+        raise RuntimeError("a listener failed")
+
+    tr.listeners.append(fail)
+    with pytest.raises(RuntimeError, match="a listener failed"):
+        tr.run(iterations=1)
+    assert torch.get_num_threads() == full, "a failed run left torch on one thread"
+    assert alg.update is wrapped, "a failed run left its thread switch on the update"
+
+
+@pytest.mark.skipif(torch.get_num_threads() < 2, reason="one torch thread: nothing to compare")
+def test_a_one_thread_rollout_learns_the_same_bits_as_a_rollout_on_every_thread(tmp_path, monkeypatch):
+    # 512 worlds: forwards big enough that torch splits them across its threads
+    cfg = EnvCfg(num_envs=512)
+    params = []
+    for threads in (ROLLOUT_THREADS, torch.get_num_threads()):
+        monkeypatch.setattr(cpu, "ROLLOUT_THREADS", threads)
+        tr = Trainer(cfg, PPOCfg.for_task(cfg, num_steps_per_env=4), tmp_path / f"t{threads}", quiet=True)
+        tr.run(iterations=2)
+        params.append(torch.cat([p.detach().flatten() for p in tr.runner.alg.actor.parameters()]))
+    assert torch.equal(params[0], params[1]), (params[0] - params[1]).abs().max()
 
 
 def test_the_multi_tensor_adam_takes_bit_identical_steps_and_a_resumed_run_keeps_its_state(tmp_path):
