@@ -4,7 +4,9 @@ MuJoCo's batch steps the worlds on every core, and the rollout's forwards are sm
 torch threads each of their ops wakes torch's second OpenMP worker (leglab sets OMP_WAIT_POLICY=PASSIVE) on a
 core the physics wants. Measured on 2 cores (reports/inl_vs_iml/NOTES.md, "The PPO loop"), one trainer
 switching every iteration collected 12,288 steps in 0.52 s on one thread against 0.68 s on two, and separate
-runs of 20 iterations gave 0.62-0.65 s an iteration against 0.78-0.87 s. The update has no physics beside it
+runs of 20 iterations gave 0.62-0.65 s an iteration against 0.78-0.87 s; `leglab train`, alternated with and
+without it, 19.3k vs 17.4k and 21.3k vs 19.8k steps/s (one earlier three-minute set of such runs showed no gain,
+and the bench's `train_ratio` moved within its noise). The update has no physics beside it
 and minibatches large enough to share, so it keeps every thread. A forward's rows do not depend on the thread
 count: the run's parameters come out bit for bit the same (tests/test_cpu_speed.py).
 """
