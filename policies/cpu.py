@@ -17,6 +17,9 @@ import contextlib
 from collections.abc import Iterator
 
 import torch
+from rsl_rl.algorithms import PPO
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
 
 ROLLOUT_THREADS = 1
 """torch threads while the worlds step and the policy acts"""
@@ -64,3 +67,59 @@ def foreach_adam(alg) -> None:
     alg.optimizer = torch.optim.Adam(
         [{"params": g["params"]} for g in opt.param_groups], **keep, foreach=True
     )
+
+
+def gather_once(alg) -> None:
+    """Give rsl_rl's storage a minibatch generator that gathers each field once per update instead of once per
+    minibatch and epoch, and only the observation groups the actor and critic read.
+
+    rsl_rl draws one permutation per update and walks it in every epoch, so epoch 2's minibatch i holds the
+    same rows as epoch 1's: the batches here are slices of the permuted storage, element for element what
+    rsl_rl yields. Only plain PPO on feedforward models takes it (no RND, no symmetry, no recurrence)."""
+    st = getattr(alg, "storage", None)
+    plain = type(alg) is PPO and not alg.rnd and not alg.symmetry
+    if not plain or st is None or st.training_type != "rl":
+        return
+    if alg.actor.is_recurrent or alg.critic.is_recurrent:
+        return
+    groups = list(dict.fromkeys([*alg.actor.obs_groups, *alg.critic.obs_groups]))
+
+    def mini_batch_generator(num_mini_batches: int, num_epochs: int = 8):
+        size = st.num_envs * st.num_transitions_per_env // num_mini_batches
+        idx = torch.randperm(num_mini_batches * size, requires_grad=False, device=st.device)
+        obs = st.observations.select(*groups).flatten(0, 1)[idx]
+        fields = [
+            t.flatten(0, 1)[idx]
+            for t in (st.actions, st.values, st.advantages, st.returns, st.actions_log_prob)
+        ]
+        dist = tuple(p.flatten(0, 1)[idx] for p in st.distribution_params)
+        for _ in range(num_epochs):
+            for i in range(num_mini_batches):
+                s = slice(i * size, (i + 1) * size)
+                actions, values, advantages, returns, log_prob = (f[s] for f in fields)
+                yield RolloutStorage.Batch(
+                    observations=obs[s],
+                    actions=actions,
+                    values=values,
+                    advantages=advantages,
+                    returns=returns,
+                    old_actions_log_prob=log_prob,
+                    old_distribution_params=tuple(p[s] for p in dist),
+                )
+
+    st.mini_batch_generator = mini_batch_generator
+
+
+class OneGroupMLPModel(MLPModel):
+    """rsl_rl's MLPModel on one observation group, read without the copy that `torch.cat` of one tensor makes"""
+
+    def get_latent(self, obs, masks=None, hidden_state=None):
+        return self.obs_normalizer(obs[self.obs_groups[0]])
+
+
+def single_group_latents(alg) -> None:
+    """An MLP model that reads one observation group normalizes it as it is, without rsl_rl's one-tensor
+    `torch.cat` copy in front: (x - mean) / (std + eps) on the same numbers."""
+    for model in (getattr(alg, "actor", None), getattr(alg, "critic", None)):
+        if type(model) is MLPModel and len(model.obs_groups) == 1:
+            model.__class__ = OneGroupMLPModel

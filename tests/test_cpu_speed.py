@@ -89,3 +89,46 @@ def test_the_multi_tensor_adam_takes_bit_identical_steps_and_a_resumed_run_keeps
     resumed = Trainer(tr.env_cfg, tr.ppo, tmp_path / "run", resume=True, quiet=True)
     assert resumed.runner.alg.optimizer.defaults["foreach"] is True
     assert resumed.runner.alg.optimizer.state_dict()["state"][0]["step"] == steps > 0
+
+
+def test_gathering_once_yields_rsl_rls_minibatches_and_the_models_read_one_group_without_a_copy(tmp_path):
+    from rsl_rl.storage import RolloutStorage
+
+    tr = tiny_trainer(tmp_path / "run")
+    tr.run(iterations=1)
+    alg, st = tr.runner.alg, tr.runner.alg.storage
+    assert "mini_batch_generator" in vars(st)  # ours, not the class's
+    assert type(alg.actor) is cpu.OneGroupMLPModel and type(alg.critic) is cpu.OneGroupMLPModel
+    torch.manual_seed(3)
+    ours = list(st.mini_batch_generator(4, 2))
+    torch.manual_seed(3)
+    theirs = list(RolloutStorage.mini_batch_generator(st, 4, 2))
+    assert len(ours) == len(theirs) == 8
+    read = set(alg.actor.obs_groups) | set(alg.critic.obs_groups)
+    for a, b in zip(ours, theirs, strict=True):
+        assert set(a.observations.keys()) == read  # the privileged group, read by neither, is not gathered
+        for g in read:
+            assert torch.equal(a.observations[g], b.observations[g])
+        for f in ("actions", "values", "advantages", "returns", "old_actions_log_prob"):
+            assert torch.equal(getattr(a, f), getattr(b, f)), f
+        pairs = zip(a.old_distribution_params, b.old_distribution_params, strict=True)
+        assert all(torch.equal(p, q) for p, q in pairs)
+    assert not torch.equal(ours[0].actions, ours[1].actions)  # minibatches differ: a real shuffle
+    obs = ours[0].observations
+    cat = alg.actor.obs_normalizer(torch.cat([obs[g] for g in alg.actor.obs_groups], dim=-1))
+    assert torch.equal(alg.actor.get_latent(obs), cat)
+
+
+def test_the_lean_update_learns_the_same_bits_as_rsl_rls(tmp_path, monkeypatch):
+    import leglab.policies.train as train
+
+    params = []
+    for lean in (True, False):
+        if not lean:
+            monkeypatch.setattr(train, "gather_once", lambda alg: None)
+            monkeypatch.setattr(train, "single_group_latents", lambda alg: None)
+        tr = tiny_trainer(tmp_path / f"lean{lean}")
+        tr.run(iterations=3)
+        params.append(torch.cat([p.detach().flatten() for p in tr.runner.alg.actor.parameters()]))
+        params.append(torch.cat([p.detach().flatten() for p in tr.runner.alg.critic.parameters()]))
+    assert torch.equal(params[0], params[2]) and torch.equal(params[1], params[3])
