@@ -25,30 +25,39 @@ ROLLOUT_THREADS = 1
 """torch threads while the worlds step and the policy acts"""
 
 
+FULL_THREAD_STAGES = ("compute_returns", "update")
+"""the parts of an iteration with no physics beside them: they run on every thread"""
+
+
 @contextlib.contextmanager
 def rollout_threads(alg) -> Iterator[None]:
-    """Within this block torch runs on `ROLLOUT_THREADS`, except inside `alg.update`, which gets the threads
-    torch had on entry. Both are put back on exit, also when training raises."""
+    """Within this block torch runs on `ROLLOUT_THREADS`, except inside `FULL_THREAD_STAGES`, which get the
+    threads torch had on entry. Both are put back on exit, also when training raises."""
     full = torch.get_num_threads()
-    own = "update" in vars(alg)  # already wrapped by someone (the bench's FLOP counter): put theirs back
-    update = alg.update
+    # a stage already wrapped on the instance (the bench's FLOP counter, the deferred critic) is put back
+    own = {name: vars(alg)[name] for name in FULL_THREAD_STAGES if name in vars(alg)}
 
-    def update_on_all_threads(*args, **kwargs):
-        torch.set_num_threads(full)
-        try:
-            return update(*args, **kwargs)
-        finally:
-            torch.set_num_threads(ROLLOUT_THREADS)
+    def on_all_threads(stage):
+        def run(*args, **kwargs):
+            torch.set_num_threads(full)
+            try:
+                return stage(*args, **kwargs)
+            finally:
+                torch.set_num_threads(ROLLOUT_THREADS)
 
-    alg.update = update_on_all_threads
+        return run
+
+    for name in FULL_THREAD_STAGES:
+        setattr(alg, name, on_all_threads(getattr(alg, name)))
     torch.set_num_threads(ROLLOUT_THREADS)
     try:
         yield
     finally:
-        if own:
-            alg.update = update
-        else:
-            del alg.update
+        for name in FULL_THREAD_STAGES:
+            if name in own:
+                setattr(alg, name, own[name])
+            else:
+                delattr(alg, name)
         torch.set_num_threads(full)
 
 
@@ -69,6 +78,15 @@ def foreach_adam(alg) -> None:
     )
 
 
+def plain_ppo(alg) -> bool:
+    """rsl_rl's own PPO on feedforward models with no RND or symmetry loss, storing a reinforcement rollout:
+    the case the lean paths below are written against (rsl_rl 5.5's PPO.act, process_env_step, update)."""
+    st = getattr(alg, "storage", None)
+    if type(alg) is not PPO or alg.rnd or alg.symmetry or st is None or st.training_type != "rl":
+        return False
+    return not (alg.actor.is_recurrent or alg.critic.is_recurrent)
+
+
 def gather_once(alg) -> None:
     """Give rsl_rl's storage a minibatch generator that gathers each field once per update instead of once per
     minibatch and epoch, and only the observation groups the actor and critic read.
@@ -77,14 +95,14 @@ def gather_once(alg) -> None:
     same rows as epoch 1's: the batches here are slices of the permuted storage, element for element what
     rsl_rl yields. Only plain PPO on feedforward models takes it (no RND, no symmetry, no recurrence)."""
     st = getattr(alg, "storage", None)
-    plain = type(alg) is PPO and not alg.rnd and not alg.symmetry
-    if not plain or st is None or st.training_type != "rl":
-        return
-    if alg.actor.is_recurrent or alg.critic.is_recurrent:
+    if not plain_ppo(alg):
         return
     groups = list(dict.fromkeys([*alg.actor.obs_groups, *alg.critic.obs_groups]))
 
     def mini_batch_generator(num_mini_batches: int, num_epochs: int = 8):
+        if alg.rnd or alg.symmetry:  # an auxiliary loss put in after construction (behaviour cloning)
+            yield from RolloutStorage.mini_batch_generator(st, num_mini_batches, num_epochs)
+            return
         size = st.num_envs * st.num_transitions_per_env // num_mini_batches
         idx = torch.randperm(num_mini_batches * size, requires_grad=False, device=st.device)
         obs = st.observations.select(*groups).flatten(0, 1)[idx]
@@ -123,3 +141,44 @@ def single_group_latents(alg) -> None:
     for model in (getattr(alg, "actor", None), getattr(alg, "critic", None)):
         if type(model) is MLPModel and len(model.obs_groups) == 1:
             model.__class__ = OneGroupMLPModel
+
+
+def deferred_values(alg) -> None:
+    """Evaluate the critic once over the whole rollout, in `compute_returns`, instead of at every step in
+    `act`: one forward of steps × worlds rows on every thread instead of one of `worlds` rows per step on the
+    rollout's one thread (24 × 512 rows of the trot's critic: 23-25 ms against 11-13 ms).
+
+    The critic's parameters and normalizer do not change during a rollout, and a row's value does not depend
+    on how many rows share the forward or on the thread count (tests/test_cpu_speed.py), so the values are the
+    ones rsl_rl computes. Its time-out bootstrap (reward += gamma × value × time_out) is applied to the stored
+    rewards then, with the same arithmetic."""
+    if not plain_ppo(alg):
+        return
+    st, t = alg.storage, alg.transition
+    steps, n = st.num_transitions_per_env, st.num_envs
+    time_outs = torch.zeros(steps, n, 1)
+    no_values = torch.zeros(n, 1)
+    returns = alg.compute_returns
+
+    def act(obs):
+        t.hidden_states = (None, None)  # feedforward models
+        t.actions = alg.actor(obs, stochastic_output=True).detach()
+        t.values = no_values  # filled in by compute_returns
+        t.actions_log_prob = alg.actor.get_output_log_prob(t.actions).detach()
+        t.distribution_params = tuple(p.detach() for p in alg.actor.output_distribution_params)
+        t.observations = obs
+        return t.actions
+
+    def process_env_step(obs, rewards, dones, extras):
+        t.rewards, t.dones = rewards.clone(), dones
+        time_outs[st.step] = extras["time_outs"].view(-1, 1) if "time_outs" in extras else 0.0
+        st.add_transition(t)
+        t.clear()
+
+    def compute_returns(obs):
+        values = alg.critic(st.observations.flatten(0, 1)).detach().view(steps, n, 1)
+        st.values.copy_(values)
+        st.rewards += alg.gamma * (values * time_outs)
+        return returns(obs)
+
+    alg.act, alg.process_env_step, alg.compute_returns = act, process_env_step, compute_returns

@@ -18,7 +18,7 @@ from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 from ..core.config import EnvCfg
 from ..core.env import VelocityEnv
 from .checkpoints import latest_checkpoint, list_checkpoints, load_checkpoint, load_run_config, save_atomic
-from .cpu import foreach_adam, gather_once, rollout_threads, single_group_latents
+from .cpu import deferred_values, foreach_adam, gather_once, rollout_threads, single_group_latents
 from .methods import Curriculum, CurriculumCfg, configure, curriculum_for
 from .policy import LatentTap
 from .ppo_cfg import PPOCfg
@@ -44,6 +44,7 @@ class LeglabRunner(OnPolicyRunner):
         foreach_adam(self.alg)
         gather_once(self.alg)
         single_group_latents(self.alg)
+        deferred_values(self.alg)
 
     def save(self, path: str, infos: dict | None = None) -> None:
         d = self.alg.save()

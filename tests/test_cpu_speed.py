@@ -119,16 +119,27 @@ def test_gathering_once_yields_rsl_rls_minibatches_and_the_models_read_one_group
     assert torch.equal(alg.actor.get_latent(obs), cat)
 
 
-def test_the_lean_update_learns_the_same_bits_as_rsl_rls(tmp_path, monkeypatch):
+def test_the_lean_loop_learns_the_same_bits_as_rsl_rls_own(tmp_path, monkeypatch):
+    """Gathering once, one-group latents and the critic deferred to the end of the rollout, against rsl_rl's
+    PPO as it comes, with episodes short enough that time-outs (whose rewards bootstrap on the values) occur."""
     import leglab.policies.train as train
 
-    params = []
+    cfg = EnvCfg(num_envs=8, episode_s=0.1)  # 5 steps an episode: time-outs in every rollout
+    runs = []
     for lean in (True, False):
         if not lean:
-            monkeypatch.setattr(train, "gather_once", lambda alg: None)
-            monkeypatch.setattr(train, "single_group_latents", lambda alg: None)
-        tr = tiny_trainer(tmp_path / f"lean{lean}")
+            for name in ("gather_once", "single_group_latents", "deferred_values"):
+                monkeypatch.setattr(train, name, lambda alg: None)
+        tr = Trainer(cfg, PPOCfg.for_task(cfg, num_steps_per_env=8), tmp_path / f"lean{lean}", quiet=True)
+        assert ("act" in vars(tr.runner.alg)) == lean
         tr.run(iterations=3)
-        params.append(torch.cat([p.detach().flatten() for p in tr.runner.alg.actor.parameters()]))
-        params.append(torch.cat([p.detach().flatten() for p in tr.runner.alg.critic.parameters()]))
-    assert torch.equal(params[0], params[2]) and torch.equal(params[1], params[3])
+        st = tr.runner.alg.storage
+        nets = [
+            torch.cat([p.detach().flatten() for p in m.parameters()])
+            for m in (tr.runner.alg.actor, tr.runner.alg.critic)
+        ]
+        runs.append((nets, st.values.clone(), st.rewards.clone(), st.returns.clone()))
+    (nets, values, rewards, returns), (nets0, values0, rewards0, returns0) = runs
+    assert bool(values.abs().sum() > 0)  # the stored values are the critic's, not the placeholder
+    for a, b in zip([*nets, values, rewards, returns], [*nets0, values0, rewards0, returns0], strict=True):
+        assert torch.equal(a, b), (a - b).abs().max()

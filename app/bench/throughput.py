@@ -219,7 +219,8 @@ def in_turns(
 
 
 def count_flops(trainer: Trainer) -> dict[str, float]:
-    """Run one iteration, counting the networks' GFLOP in the rollout (every `act`) and in the update."""
+    """Run one iteration, counting the networks' GFLOP in the rollout (every `act`, and `compute_returns`,
+    where the critic's values over the rollout are computed: policies.cpu.deferred_values) and in the update."""
     from torch.utils.flop_counter import FlopCounterMode
 
     alg, counted = trainer.runner.alg, {"rollout": 0, "update": 0}
@@ -233,12 +234,18 @@ def count_flops(trainer: Trainer) -> dict[str, float]:
 
         return run
 
-    act, update = alg.act, alg.update
-    alg.act, alg.update = counting("rollout", act), counting("update", update)
+    stages = {"act": "rollout", "compute_returns": "rollout", "update": "update"}
+    own = {name: vars(alg)[name] for name in stages if name in vars(alg)}
+    for name, part in stages.items():
+        setattr(alg, name, counting(part, getattr(alg, name)))
     try:
         trainer.run(iterations=1)
     finally:
-        alg.act, alg.update = act, update
+        for name in stages:
+            if name in own:
+                setattr(alg, name, own[name])
+            else:
+                delattr(alg, name)
     return {f"{k}_gflop_per_it": v / 1e9 for k, v in counted.items()}
 
 
