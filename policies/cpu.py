@@ -1,4 +1,6 @@
-"""PPO on a few CPU cores: torch's threads in an iteration, and rsl_rl's optimizer on the multi-tensor path.
+"""PPO on a few CPU cores: torch's threads in an iteration, rsl_rl's optimizer on the multi-tensor path, and
+leaner paths through rsl_rl's PPO for the plain feedforward case (the critic once per rollout, each field
+gathered once per update). Every one learns the same bits as rsl_rl as it comes (tests/test_cpu_speed.py).
 
 MuJoCo's batch steps the worlds on every core, and the rollout's forwards are small (one row per world). On two
 torch threads each of their ops wakes torch's second OpenMP worker (leglab sets OMP_WAIT_POLICY=PASSIVE) on a
@@ -8,7 +10,10 @@ runs of 20 iterations gave 0.62-0.65 s an iteration against 0.78-0.87 s; `leglab
 without it, 19.3k vs 17.4k and 21.3k vs 19.8k steps/s (one earlier three-minute set of such runs showed no gain,
 and the bench's `train_ratio` moved within its noise). The update has no physics beside it
 and minibatches large enough to share, so it keeps every thread. A forward's rows do not depend on the thread
-count: the run's parameters come out bit for bit the same (tests/test_cpu_speed.py).
+count: the run's parameters come out bit for bit the same.
+
+With the critic deferred and the gathers cut, `leglab bench --json` alternated with the commit before, four
+pairs (limits 17.7-21.1k): `train_ratio` median 0.596 before, 0.663 after (NOTES.md as above).
 """
 
 from __future__ import annotations
