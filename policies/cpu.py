@@ -19,7 +19,7 @@ pairs (limits 17.7-21.1k): `train_ratio` median 0.596 before, 0.663 after (NOTES
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import torch
 from rsl_rl.algorithms import PPO
@@ -35,12 +35,27 @@ FULL_THREAD_STAGES = ("compute_returns", "update")
 
 
 @contextlib.contextmanager
+def wrapped(obj, wrappers: dict[str, Callable[[Callable], Callable]]) -> Iterator[None]:
+    """Within this block each method `name` of `obj` is `wrap(the method)`. On exit what was there comes back:
+    an instance attribute someone set before (the bench's FLOP counter, the deferred critic), or the class's."""
+    own = {name: vars(obj)[name] for name in wrappers if name in vars(obj)}
+    for name, wrap in wrappers.items():
+        setattr(obj, name, wrap(getattr(obj, name)))
+    try:
+        yield
+    finally:
+        for name in wrappers:
+            if name in own:
+                setattr(obj, name, own[name])
+            else:
+                delattr(obj, name)
+
+
+@contextlib.contextmanager
 def rollout_threads(alg) -> Iterator[None]:
     """Within this block torch runs on `ROLLOUT_THREADS`, except inside `FULL_THREAD_STAGES`, which get the
     threads torch had on entry. Both are put back on exit, also when training raises."""
     full = torch.get_num_threads()
-    # a stage already wrapped on the instance (the bench's FLOP counter, the deferred critic) is put back
-    own = {name: vars(alg)[name] for name in FULL_THREAD_STAGES if name in vars(alg)}
 
     def on_all_threads(stage):
         def run(*args, **kwargs):
@@ -52,18 +67,12 @@ def rollout_threads(alg) -> Iterator[None]:
 
         return run
 
-    for name in FULL_THREAD_STAGES:
-        setattr(alg, name, on_all_threads(getattr(alg, name)))
-    torch.set_num_threads(ROLLOUT_THREADS)
-    try:
-        yield
-    finally:
-        for name in FULL_THREAD_STAGES:
-            if name in own:
-                setattr(alg, name, own[name])
-            else:
-                delattr(alg, name)
-        torch.set_num_threads(full)
+    with wrapped(alg, dict.fromkeys(FULL_THREAD_STAGES, on_all_threads)):
+        torch.set_num_threads(ROLLOUT_THREADS)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(full)
 
 
 def foreach_adam(alg) -> None:
@@ -99,9 +108,9 @@ def gather_once(alg) -> None:
     rsl_rl draws one permutation per update and walks it in every epoch, so epoch 2's minibatch i holds the
     same rows as epoch 1's: the batches here are slices of the permuted storage, element for element what
     rsl_rl yields. Only plain PPO on feedforward models takes it (no RND, no symmetry, no recurrence)."""
-    st = getattr(alg, "storage", None)
     if not plain_ppo(alg):
         return
+    st = alg.storage
     groups = list(dict.fromkeys([*alg.actor.obs_groups, *alg.critic.obs_groups]))
 
     def mini_batch_generator(num_mini_batches: int, num_epochs: int = 8):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import tempfile
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import mujoco.batch
@@ -14,6 +15,7 @@ import torch
 from ...core.config import EnvCfg
 from ...core.env import VelocityEnv
 from ...core.gaits import default_gait
+from ...policies.cpu import wrapped
 from ...policies.ppo_cfg import PPOCfg
 from ...policies.train import Trainer
 from ...robots import get_robot
@@ -234,18 +236,9 @@ def count_flops(trainer: Trainer) -> dict[str, float]:
 
         return run
 
-    stages = {"act": "rollout", "compute_returns": "rollout", "update": "update"}
-    own = {name: vars(alg)[name] for name in stages if name in vars(alg)}
-    for name, part in stages.items():
-        setattr(alg, name, counting(part, getattr(alg, name)))
-    try:
+    rollout, update = partial(counting, "rollout"), partial(counting, "update")
+    with wrapped(alg, {"act": rollout, "compute_returns": rollout, "update": update}):
         trainer.run(iterations=1)
-    finally:
-        for name in stages:
-            if name in own:
-                setattr(alg, name, own[name])
-            else:
-                delattr(alg, name)
     return {f"{k}_gflop_per_it": v / 1e9 for k, v in counted.items()}
 
 
