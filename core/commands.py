@@ -160,7 +160,12 @@ class VelocityCommand:
         c, r, k = self.cfg, self.rng, ids.size
         if not c.gaits or k == 0:
             return
-        self.gait_idx[ids] = np.array([self.gait_index(g) for g in c.gaits])[r.integers(len(c.gaits), size=k)]
+        if c.gait_draw_weights:
+            odds = np.array([c.gait_draw_weights.get(g, 1.0) for g in c.gaits])
+            drawn = r.choice(len(c.gaits), size=k, p=odds / odds.sum())
+        else:  # r.integers, as before the odds existed, so that even draws stay the same
+            drawn = r.integers(len(c.gaits), size=k)
+        self.gait_idx[ids] = np.array([self.gait_index(g) for g in c.gaits])[drawn]
         self.gait_timer[ids] = r.uniform(*c.gait_change_s, k)
 
     def tick(self, dt: float) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, replace
 
 from .commands import command_field
@@ -55,6 +56,9 @@ class CommandCfg:
     gait_change_share: float = 1.0
     """fraction of episodes whose gait changes within them (drawn per world at each reset); the rest keep
     the gait they drew for the whole episode (gait-conditioned runs only)"""
+    gait_draw_weights: dict[str, float] = field(default_factory=dict)
+    """relative odds of drawing each of `gaits` (a gait left out weighs 1); empty draws them evenly. A gait
+    the policy learns slowly can be drawn more often (gait-conditioned runs only)"""
 
 
 @dataclass
@@ -232,6 +236,17 @@ class EnvCfg:
             raise ValueError(f"gait_change_cycles must be positive, got {self.action.gait_change_cycles}")
         if not 0.0 <= self.commands.gait_change_share <= 1.0:
             raise ValueError(f"gait_change_share must be in [0, 1], got {self.commands.gait_change_share}")
+        c = self.commands
+        odd = {
+            g: w
+            for g, w in c.gait_draw_weights.items()
+            if g not in c.gaits or not (w > 0 and math.isfinite(w))
+        }
+        if odd:
+            raise ValueError(
+                f"gait_draw_weights must give positive, finite odds to gaits of --gaits ({', '.join(c.gaits)}),"
+                f" got {odd}"
+            )
         check_terrain(self.terrain, self.terrain_level)
         if self.terrain_level is not None and not 0 <= self.terrain_level < self.grid.rows:
             raise ValueError(f"terrain_level must be in 0..{self.grid.rows - 1}, got {self.terrain_level}")

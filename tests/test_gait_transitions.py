@@ -104,6 +104,28 @@ def test_only_the_share_of_episodes_drawn_to_change_gaits_changes_them(share):
     assert abs(keeps.mean() - (1 - share)) < 0.08 if share else keeps.all()
 
 
+def test_the_draw_odds_set_how_often_each_gait_is_drawn():
+    cfg = EnvCfg(num_envs=3000, gait="trot")
+    cfg.commands.gaits = ("step", "trot", "pace")
+    cfg.commands.gait_draw_weights = {"step": 3.0}  # pace and trot weigh 1: step 3 in 5
+    env = VelocityEnv(cfg)
+    drawn = np.bincount(env.command.gait_idx, minlength=len(env.gait_names))
+    share = {g: drawn[env.gait_names.index(g)] / 3000 for g in cfg.commands.gaits}
+    assert abs(share["step"] - 0.6) < 0.04 and abs(share["trot"] - 0.2) < 0.03, share
+    cfg.commands.gait_draw_weights = {}
+    even = np.bincount(VelocityEnv(cfg).command.gait_idx) / 3000
+    assert np.all(np.abs(even[even > 0] - 1 / 3) < 0.04), even
+
+
+@pytest.mark.parametrize("odds", [{"bound": 2.0}, {"step": 0.0}, {"step": float("nan")}])
+def test_draw_odds_for_a_gait_not_drawn_or_not_positive_are_a_one_line_error(odds):
+    cfg = EnvCfg(num_envs=2)
+    cfg.commands.gaits = ("step", "trot")
+    cfg.commands.gait_draw_weights = odds
+    with pytest.raises(ValueError, match="gait_draw_weights must give positive, finite odds"):
+        cfg.validate()
+
+
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
