@@ -28,6 +28,8 @@ class Eval:
     gait_switch_every: float | None = None
     """also run the same worlds changing gait this often [s], through the run's gaits, and report
     switch_survival (and switch_vx_error, switch_contact_match) beside the usual keys"""
+    checkpoint: Path | None = None
+    """one of the run's checkpoints (e.g. RUN/model_600.pt) instead of its latest: where a curve was"""
     json: bool = False
     """print one JSON object as the last line"""
     robot: str | None = None
@@ -44,12 +46,19 @@ class Eval:
             check_terrain(self.command.terrain, self.command.level)
         if self.num_envs <= 0:
             raise ValueError(f"--num-envs must be positive, got {self.num_envs}")
-        res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs)
+        if self.checkpoint is not None and not self.checkpoint.is_file():
+            from ..policies.checkpoints import CheckpointError, list_checkpoints
+
+            have = ", ".join(p.name for p in list_checkpoints(self.run_dir)) or "none"
+            raise CheckpointError(f"no checkpoint {self.checkpoint}; {self.run_dir} holds: {have}")
+        ck = self.checkpoint
+        res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs, checkpoint=ck)
         keys = ["vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"]
         if self.gait_switch_every is not None:
             sw = evaluate(
-                self.run_dir, self.command, self.seconds, self.num_envs, switch_every=self.gait_switch_every
-            )
+                self.run_dir, self.command, self.seconds, self.num_envs, checkpoint=ck,
+                switch_every=self.gait_switch_every,
+            )  # fmt: skip
             res |= {f"switch_{k}": sw[k] for k in ("survival", "vx_error", "contact_match")}
             res |= {k: sw[k] for k in ("switch_every_s", "switch_gaits")}
             keys += ["switch_survival", "switch_vx_error", "switch_contact_match"]

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from leglab.app.cli import main
+from leglab.policies.checkpoints import list_checkpoints
 
 LEGLAB = [sys.executable, "-m", "leglab"]
 EVAL_KEYS = {"vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"}
@@ -38,6 +39,19 @@ def test_eval_json_last_line_has_the_documented_keys(tiny_run):
     assert EVAL_KEYS <= set(res)
     assert 0.0 <= res["survival"] <= 1.0 and 0.0 <= res["contact_match"] <= 1.0
     assert res["vx_error"] >= 0.0
+
+
+def test_eval_runs_the_checkpoint_it_is_given_and_names_the_ones_there_for_a_missing_one(tiny_run):
+    first, last = list_checkpoints(tiny_run)[0], list_checkpoints(tiny_run)[-1]
+    assert first != last
+    args = ("eval", "--run-dir", str(tiny_run), "--seconds", "1", "--num-envs", "2", "--json")
+    r = run(*args, "--checkpoint", str(first))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    assert Path(res["checkpoint"]) == first and res["iteration"] == 0
+    r = run(*args, "--checkpoint", str(tiny_run / "model_99.pt"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "no checkpoint" in r.stderr and last.name in r.stderr
 
 
 def test_eval_without_checkpoint_is_a_clear_error(tmp_path):
