@@ -84,6 +84,10 @@ class ActionCfg:
     """the feedforward (lift and stride) runs this many cycles ahead of the contact schedule, covering the
     PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early;
     measured on trot, feet left the ground 0.12 cycle late without it)"""
+    gait_phase_leads: dict[str, float] = field(default_factory=lambda: {"step": 0.05})
+    """per-gait overrides of `phase_lead` [cycles]. The lag it covers is a time, and step's 0.8 s period
+    made 0.1 cycle 80 ms: a five-gait policy's step feet then ran 40 ms ahead of the schedule (contact match
+    0.70 at 0.1, 0.82 at 0.05, in evaluation alone; reports/gaits/NOTES.md)"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (off by default: reports/gaits/NOTES.md)"""
@@ -94,6 +98,10 @@ class ActionCfg:
     def period_for(self, gait: str) -> float:
         """The nominal period [s] of `gait`; the period command scales it."""
         return float(self.gait_periods.get(gait, self.period))
+
+    def lead_for(self, gait: str) -> float:
+        """How far `gait`'s feedforward runs ahead of its contact schedule [cycles]."""
+        return float(self.gait_phase_leads.get(gait, self.phase_lead))
 
 
 @dataclass
@@ -229,6 +237,13 @@ class EnvCfg:
                 raise ValueError(
                     f"gait_periods names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
                 )
+        for g, lead in self.action.gait_phase_leads.items():
+            if g not in known:
+                raise ValueError(
+                    f"gait_phase_leads names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
+                )
+            if not 0.0 <= lead < 1.0:
+                raise ValueError(f"gait_phase_leads[{g!r}] must be in [0, 1) cycles, got {lead}")
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
         if not self.action.period > 0 or bad:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
@@ -267,7 +282,12 @@ class EnvCfg:
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
         # a run saved before per-gait periods played every gait at `period`; one saved before strides and
         # phase leads had neither
-        act = ActionCfg(**({"gait_periods": {}, "stride": 0.0, "phase_lead": 0.0} | d.pop("action")))
+        act = ActionCfg(
+            **(
+                {"gait_periods": {}, "stride": 0.0, "phase_lead": 0.0, "gait_phase_leads": {}}
+                | d.pop("action")
+            )
+        )
         rew = d.pop("rewards")
         # a run saved before reward params had its kernels' constants as fields
         old = {  # old field → (its parameter's name, the terms that read it)

@@ -64,6 +64,8 @@ class VelocityEnv(VecEnv):
         self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
         self.gait_lift = gaits.gait_lifts(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
+        self.gait_lead = np.array([self.cfg.action.lead_for(g) for g in self.gait_names], np.float32)
+        """(G,) each gait's feedforward lead [cycles] (`ActionCfg.phase_lead`, `gait_phase_leads`)"""
         """nominal period of each gait [s], indexed like the gait tables"""
 
         m = self.sim.model
@@ -94,7 +96,11 @@ class VelocityEnv(VecEnv):
         n, nj, nf = self.num_envs, self.robot.num_joints, self.robot.num_feet
         self.clock = self.rng.random(n).astype(np.float32)
         self.blend = gaits.GaitBlend(
-            self.gait_offsets, self.gait_duty, self.command.gait_idx, self.cfg.action.gait_change_cycles
+            self.gait_offsets,
+            self.gait_duty,
+            self.command.gait_idx,
+            self.cfg.action.gait_change_cycles,
+            self.gait_lead,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
@@ -212,7 +218,12 @@ class VelocityEnv(VecEnv):
         a = self.cfg.action
         amp = a.amplitude * self.command.amplitude_scale * b.gain * self.gait_lift[self.command.gait_idx]
         # the reference runs ahead of the schedule it is judged by, so PD-driven feet meet it on time
-        ref_phase = np.mod(self.phase + a.phase_lead, 1.0) if a.phase_lead else self.phase
+        if np.all(
+            b.lead == np.float32(a.phase_lead)
+        ):  # every world at the one lead: a scalar, as it always was
+            ref_phase = np.mod(self.phase + a.phase_lead, 1.0) if a.phase_lead else self.phase
+        else:
+            ref_phase = np.mod(self.phase + b.lead[:, None], 1.0)
         self.lift = gaits.swing_lift(ref_phase, self.duty, a.swing_lead) * amp[:, None]
         """each foot's reference lift, as swing-joint flexion [rad] (the imitation reference reads it)"""
         self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)

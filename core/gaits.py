@@ -162,13 +162,23 @@ class GaitBlend:
     gait-conditioned policy then learned to stand: reports/gaits/NOTES.md). Instead each leg's offset moves
     by the shortest way round the cycle, with a smoothstep over `cycles` of the clock, and the duty follows.
     Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
-    A world that resets takes its gait at once (`snap`).
+    A world that resets takes its gait at once (`snap`). A per-gait feedforward lead (`lead`, cycles) moves
+    with the duty, so a change between gaits that lead by different amounts does not jump the feedforward.
     """
 
-    def __init__(self, offsets: np.ndarray, duty: np.ndarray, gait_idx: np.ndarray, cycles: float = 1.0):
+    def __init__(
+        self,
+        offsets: np.ndarray,
+        duty: np.ndarray,
+        gait_idx: np.ndarray,
+        cycles: float = 1.0,
+        lead: np.ndarray | None = None,
+    ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
         self.table_duty = duty.astype(np.float32)
+        self.table_lead = np.zeros(len(duty), np.float32) if lead is None else lead.astype(np.float32)
+        """(G,) how far each gait's feedforward runs ahead of its schedule [cycles]"""
         self.table_gain = (duty < 1.0).astype(np.float32)
         """(G,) 0 for a gait without swing (stand)"""
         self.cycles = cycles
@@ -177,7 +187,9 @@ class GaitBlend:
         self.offsets = self.table_offsets[gait_idx].copy()
         self.duty = self.table_duty[gait_idx].copy()
         self.gain = self.table_gain[gait_idx].copy()
-        self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy())
+        self.lead = self.table_lead[gait_idx].copy()
+        """(N,) each world's feedforward lead [cycles]"""
+        self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy(), self.lead.copy())
         self.progress = np.ones(len(gait_idx), np.float32)
         """(N,) how far each world's change has gone, 0 → 1"""
         self._snap = np.zeros(len(gait_idx), bool)
@@ -193,14 +205,20 @@ class GaitBlend:
     def update(self, gait_idx: np.ndarray) -> None:
         """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
         new = np.flatnonzero((gait_idx != self.target) | self._snap)
-        fo, fd, fg = self._from
+        fo, fd, fg, fl = self._from
         if new.size:
             self.target[new] = gait_idx[new]
-            fo[new], fd[new], fg[new] = self.offsets[new], self.duty[new], self.gain[new]
+            fo[new], fd[new], fg[new], fl[new] = (
+                self.offsets[new],
+                self.duty[new],
+                self.gain[new],
+                self.lead[new],
+            )
             # a world that reset has no "from": it starts on its gait
             snap = new[self._snap[new]]
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
+            fl[snap] = self.table_lead[g]
             self.progress[new] = np.where(self._snap[new], 1.0, 0.0)
             self._snap[new] = False
         g = self.target
@@ -213,6 +231,7 @@ class GaitBlend:
         self.offsets = np.mod(fo + delta * s[:, None], 1.0).astype(np.float32)
         self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
+        self.lead = (fl + (self.table_lead[g] - fl) * s).astype(np.float32)
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:
         """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down

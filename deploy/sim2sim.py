@@ -87,8 +87,11 @@ class Controller:
 
     @property
     def ff_phase(self) -> np.ndarray:
-        """The feedforward's phase: `phase_lead` cycles ahead of the schedule (absent in older contracts: 0)."""
-        return np.mod(self.phase + self.meta["gaits"].get("phase_lead", 0.0), 1.0)
+        """The feedforward's phase: `phase_leads[gait]` cycles ahead of the schedule (older contracts: one
+        `phase_lead` for every gait, or none: 0)."""
+        g = self.meta["gaits"]
+        lead = g["phase_leads"][self.gait] if "phase_leads" in g else g.get("phase_lead", 0.0)
+        return np.mod(self.phase + lead, 1.0)
 
     def feedforward(self) -> np.ndarray:
         lead, ph = self.meta["gaits"]["swing_lead"], self.ff_phase

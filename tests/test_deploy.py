@@ -168,6 +168,7 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "trot", {}),
         ("quadruped", "trot", {"stride": 1.5}),
         ("quadruped", "pace", {"stride": 1.0, "phase_lead": 0.1}),
+        ("quadruped", "step", {}),  # a gait with its own lead (ActionCfg.gait_phase_leads)
         ("quadruped", "bound", {"kind": "joint"}),
         ("toy_biped", "walk", {"stride": 1.0}),
         ("quadruped", "trot", {"height_map": True}),  # a perceptive policy, on flat ground

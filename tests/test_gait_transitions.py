@@ -45,24 +45,59 @@ def test_no_leg_jumps_across_any_gait_change(a):
         assert abrupt > 1.4 * max(before, after), (a, b, abrupt)
 
 
-def test_the_env_blends_a_page_s_gait_change_and_arrives_at_the_new_gait():
-    env = VelocityEnv(EnvCfg(num_envs=4, gait="trot"))
+def test_a_gait_s_own_feedforward_lead_moves_with_the_blend_not_at_once():
+    offsets, duty = gaits.gait_tables(NAMES)
+    lead = np.array([ActionCfg().lead_for(g) for g in NAMES], np.float32)
+    trot, step = NAMES.index("trot"), NAMES.index("step")
+    assert lead[step] < lead[trot]
+    per_step, cycles = 0.04, 0.5
+    blend = gaits.GaitBlend(offsets, duty, np.array([trot]), cycles, lead)
+    seen = []
+    for t in range(40):
+        blend.update(np.array([step if t >= 5 else trot]))
+        seen.append(float(blend.lead[0]))
+        blend.advance(np.array([per_step], np.float32))
+    assert seen[0] == pytest.approx(lead[trot]) and seen[-1] == pytest.approx(lead[step])
+    # a smoothstep rises at most 1.5 × its mean rate
+    bound = 1.5 * abs(lead[step] - lead[trot]) * per_step / cycles
+    assert np.abs(np.diff(seen)).max() <= bound + 1e-7
+
+
+@pytest.mark.parametrize(
+    ("leads", "message"),
+    [
+        ({"gallop": 0.1}, "gait_phase_leads names an unknown gait 'gallop'; valid gaits: "),
+        ({"step": 1.0}, r"\[0, 1\)"),
+    ],
+)
+def test_a_gait_lead_for_no_gait_or_out_of_range_is_a_one_line_error(leads, message):
+    cfg = EnvCfg(num_envs=2)
+    cfg.action.gait_phase_leads = leads
+    with pytest.raises(ValueError, match=message):
+        cfg.validate()
+
+
+@pytest.mark.parametrize("new", ["pace", "step"])  # step leads by less (ActionCfg.gait_phase_leads)
+def test_the_env_blends_a_page_s_gait_change_and_arrives_at_the_new_gait(new):
+    n = 32  # clocks drawn at random: some legs are mid-swing at the change
+    env = VelocityEnv(EnvCfg(num_envs=n, gait="trot"))
     env.command.hold({"vx": 0.0}, "trot")
-    env.reset_now(np.arange(4))
-    zero = torch.zeros(4, env.num_actions)
+    env.reset_now(np.arange(n))
+    zero = torch.zeros(n, env.num_actions)
     steps = []
     for t in range(150):
         if t == 50:
-            env.command.apply(np.arange(4), "gait", "pace")  # what the page's dropdown does
+            env.command.apply(np.arange(n), "gait", new)  # what the page's dropdown does
         prev = env.a_ff.copy()
         env.step(zero)
         kept = ~env.terminated  # a world that fell restarts on its gait at once: not a transition
         steps.append(np.abs(env.a_ff - prev)[kept].max(initial=0.0))
     assert max(steps[50:80]) <= 1.2 * max(steps[:50])
-    pace = NAMES.index("pace")
-    assert np.allclose(env.blend.offsets, env.gait_offsets[pace], atol=1e-5)
+    g = NAMES.index(new)
+    assert np.allclose(env.blend.offsets, env.gait_offsets[g], atol=1e-5)
+    assert np.allclose(env.blend.lead, env.cfg.action.lead_for(new))
     assert np.array_equal(
-        env.desired_contacts, gaits.leg_phases(env.clock, env.gait_offsets[[pace] * 4]) < 0.5
+        env.desired_contacts, gaits.leg_phases(env.clock, env.gait_offsets[[g] * n]) < env.gait_duty[g]
     )
 
 
