@@ -152,10 +152,12 @@ def _gait_overrides() -> str:
         f"{g} " + ", ".join(f"{k} {v:g}" for k, v in w.items()) for g, w in cfg.rewards.gait_weights.items()
     )
     periods = ", ".join(f"{g} {t:g} s" for g, t in cfg.action.gait_periods.items())
+    leads = ", ".join(f"{g} {x:g}" for g, x in cfg.action.gait_phase_leads.items())
     base = cfg.rewards.weights.get("gait_contact", 0.0)
     return (
         f" Per-gait reward weights (`RewardCfg.gait_weights`, trot keeps gait_contact {base:g}): {weights}."
         f" Nominal periods: {cfg.action.period:g} s, except {periods} (`ActionCfg.gait_periods`)."
+        f" Feedforward lead: {cfg.action.phase_lead:g} cycle, except {leads} (`ActionCfg.gait_phase_leads`)."
     )
 
 
