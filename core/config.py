@@ -87,7 +87,7 @@ class ActionCfg:
     gait_phase_leads: dict[str, float] = field(default_factory=lambda: {"step": 0.05})
     """per-gait overrides of `phase_lead` [cycles]. The lag it covers is a time, and step's 0.8 s period
     made 0.1 cycle 80 ms: a five-gait policy's step feet then ran 40 ms ahead of the schedule (contact match
-    0.70 at 0.1, 0.82 at 0.05, in evaluation alone; reports/gaits/NOTES.md)"""
+    0.70 at 0.1, 0.82 at 0.05, in evaluation alone; trained with 0.05, 0.85; reports/gaits/NOTES.md)"""
     swing_lead: float = 0.0
     """the feedforward starts each swing this many cycles before the gait's schedule, to cover the PD lag
     (off by default: reports/gaits/NOTES.md)"""
