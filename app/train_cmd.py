@@ -70,6 +70,9 @@ class Task:
     """attention heads; default 4 (Table 1)"""
     memory: int | None = None
     """steps a transformer reads back (Transformer-XL's memory, the window's length); default 8 (Table 1)"""
+    gait_experts: bool = False
+    """with --gaits (two or more): one MLP per gait in the actor and the critic, the gait one-hot choosing
+    which acts, so the gaits do not share weights (mlp and oracle)"""
 
     def ppo_cfg(self, env: EnvCfg | None = None) -> PPOCfg:
         """PPO for this task (`PPOCfg.for_task` on `env`, by default this task's `env_cfg()`) with the flags'
@@ -77,13 +80,17 @@ class Task:
         ablations = (self.no_estimator, self.no_regression, self.no_wm)
         if any(ablations) and self.policy != "huwo":
             raise ValueError("--no-estimator, --no-regression and --no-wm ablate huwo: add --policy huwo")
+        env = env or self.env_cfg()
+        if self.gait_experts and len(env.commands.gaits) < 2:
+            raise ValueError("--gait-experts gives each gait of --gaits its own MLP: name two gaits or more")
         return PPOCfg.for_task(
-            env or self.env_cfg(),
+            env,
             self.policy,
             estimator=not (self.no_estimator or self.no_wm),
             regression=not (self.no_regression or self.no_wm),
             **policy_sizes(self),
             **hidden_layers(self.hidden_dims, self.policy),
+            **({"gait_experts": True} if self.gait_experts else {}),
         )
 
     def run_name(self, name: str) -> str:

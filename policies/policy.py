@@ -74,6 +74,8 @@ def latent_layer(model: MLPModel) -> tuple[torch.nn.Module, str]:
             if hasattr(model, "rnn")
             else (model.encoder, "transformer latent z_t")
         )
+    if hasattr(model.mlp, "latent"):  # gait experts: the acting expert's
+        return model.mlp.latent, "the gait's expert, last hidden layer"
     acts = [m for m in model.mlp if not isinstance(m, torch.nn.Linear)]
     return acts[-1], "last hidden layer"
 

@@ -32,6 +32,8 @@ RUN_SHAPE = (
     "heads",
     "num_learning_epochs",
     "num_mini_batches",
+    "gait_experts",
+    "gait_slice",
 )
 """the fields a resumed run keeps from its own config: its checkpoint's shapes and its update"""
 
@@ -98,6 +100,12 @@ class PPOCfg:
     alpha2: float = 0.01
     """huwo: weight of eq. 3's cross-entropy term"""
 
+    gait_experts: bool = False
+    """mlp and oracle with several gaits: one MLP per gait in the actor and in the critic, the gait one-hot
+    picking which acts (policies.gait_experts); off, every gait shares all weights"""
+    gait_slice: list[int] = field(default_factory=list)
+    """the gait one-hot's columns [start, stop) in the observation; the Trainer sets it from the env"""
+
     @staticmethod
     def for_policy(policy: str, **overrides) -> PPOCfg:
         """The defaults of a policy family: huwo takes Table 1's PPO rate and entropy coefficient."""
@@ -159,6 +167,16 @@ class PPOCfg:
         }
         if self.policy == "window":
             mlp = {"class_name": "leglab.policies.memory:MemoryModel", "encoder": "window", **transformer}
+        if self.gait_experts:
+            if self.policy not in ("mlp", "oracle"):
+                raise ValueError(
+                    f"gait experts are MLPs: --gait-experts takes mlp or oracle, not {self.policy}"
+                )
+            mlp = {
+                "class_name": "leglab.policies.gait_experts:GaitExpertModel",
+                "hidden_dims": list(self.hidden_dims),
+                "gait_slice": list(self.gait_slice),
+            }
         actor, critic = dict(mlp), dict(mlp)
         if self.policy == "huwo":
             actor = {"class_name": "leglab.policies.memory:MemoryModel", **transformer}

@@ -8,7 +8,7 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -135,6 +135,9 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(env_cfg.seed)
         self.env = VelocityEnv(env_cfg)
+        if ppo.gait_experts:
+            gait = self.env.actor_obs.slice("gait")
+            ppo = self.ppo = replace(ppo, gait_slice=[gait.start, gait.stop])
         runner_cls, train_cfg = LeglabRunner, ppo.to_rsl_rl()
         if teacher is not None:
             from .distill import distillation_cfg, teacher_run
