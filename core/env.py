@@ -425,7 +425,7 @@ class VelocityEnv(VecEnv):
             cmd=self.cmd,
             period_scale=c.period_scale,
             amplitude_scale=c.amplitude_scale,
-            gait_onehot=np.eye(len(self.gait_names), dtype=np.float32)[c.gait_idx],
+            gait_onehot=self.blend.weights,
             q=self.q,
             q0=self.q0,
             dq=self.dq,

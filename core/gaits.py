@@ -189,7 +189,11 @@ class GaitBlend:
         self.gain = self.table_gain[gait_idx].copy()
         self.lead = self.table_lead[gait_idx].copy()
         """(N,) each world's feedforward lead [cycles]"""
+        self.weights = np.eye(len(duty), dtype=np.float32)[gait_idx]
+        """(N, G) how far each world is in each gait: the commanded gait's one-hot, moving over a change from
+        the old gait's as the offsets do (the policy's `gait` observation, so it sees where the legs are)"""
         self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy(), self.lead.copy())
+        self._from_weights = self.weights.copy()
         self.progress = np.ones(len(gait_idx), np.float32)
         """(N,) how far each world's change has gone, 0 → 1"""
         self._snap = np.zeros(len(gait_idx), bool)
@@ -214,11 +218,13 @@ class GaitBlend:
                 self.gain[new],
                 self.lead[new],
             )
+            self._from_weights[new] = self.weights[new]
             # a world that reset has no "from": it starts on its gait
             snap = new[self._snap[new]]
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
             fl[snap] = self.table_lead[g]
+            self._from_weights[snap] = np.eye(len(self.table_duty), dtype=np.float32)[g]
             self.progress[new] = np.where(self._snap[new], 1.0, 0.0)
             self._snap[new] = False
         g = self.target
@@ -232,6 +238,8 @@ class GaitBlend:
         self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
         self.lead = (fl + (self.table_lead[g] - fl) * s).astype(np.float32)
+        to_w = np.eye(len(self.table_duty), dtype=np.float32)[g]
+        self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:
         """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down

@@ -6,9 +6,10 @@ met by 3.69 M env steps) and beside trot, but stands once step, bound and pronk 
 that acts, so a gait's gradient reaches only its own weights, while the model stays one rsl_rl actor (and one
 critic) with one input and one output, exported and deployed as any MLP.
 
-The one-hot is the commanded gait's, so at a gait change the new expert takes over at once while the
-feedforward moves to the new gait's phases over `ActionCfg.gait_change_cycles`; training changes gaits
-within episodes, so each expert learns to take over mid-transition.
+The gait observation moves from the old gait's one-hot to the new one's with the phase offsets over
+`ActionCfg.gait_change_cycles` (core.gaits.GaitBlend.weights), so over a change the old expert hands over to
+the new one as the legs move: measured, an instant handover (the gate on the commanded gait alone) let only
+20 % of the worlds survive a change every 2 s (reports/gaits/NOTES.md).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from rsl_rl.modules import MLP
 
 
 class GaitExperts(nn.Module):
-    """`num_gaits` MLPs over the same input; each row's output is the expert its gate (a one-hot, the input's
-    last `num_gaits` columns) selects. `latent` sees the selected expert's last hidden layer (the lab's
+    """`num_gaits` MLPs over the same input; each row's output is its gate's weighted sum of their outputs
+    (the gate: the input's last `num_gaits` columns, the gait observation, a one-hot outside a change). `latent` sees the selected expert's last hidden layer (the lab's
     latent-neuron plot taps it)."""
 
     def __init__(self, input_dim: int, output_dim: int, hidden_dims, activation: str, num_gaits: int):
@@ -34,24 +35,29 @@ class GaitExperts(nn.Module):
         self.latent = nn.Identity()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Each row through its own expert only: the cost of one MLP, not of `num_gaits`."""
+        """Each row through the experts its gate weighs only (one, or two over a gait change): about the cost
+        of one MLP, not of `num_gaits`."""
         h, gate = x[..., : -self.num_gaits], x[..., -self.num_gaits :]
         lead = h.shape[:-1]
-        h, which = h.reshape(-1, h.shape[-1]), gate.reshape(-1, self.num_gaits).argmax(-1)
+        h, gate = h.reshape(-1, h.shape[-1]), gate.reshape(-1, self.num_gaits)
         out = latent = None
         for g, e in enumerate(self.experts):
-            rows = torch.nonzero(which == g).squeeze(-1)
+            rows = torch.nonzero(gate[:, g] > 0).squeeze(-1)
             if rows.numel() == 0:
                 continue
             z = h.index_select(0, rows)
             for layer in list(e)[:-1]:
                 z = layer(z)
+            w = gate.index_select(0, rows)[:, g : g + 1]
             y = e[-1](z)
             if out is None:
                 out = h.new_zeros(h.shape[0], y.shape[-1])
                 latent = h.new_zeros(h.shape[0], z.shape[-1])
-            out, latent = out.index_copy(0, rows, y), latent.index_copy(0, rows, z)
-        self.latent(latent)
+            out, latent = out.index_add(0, rows, y * w), latent.index_add(0, rows, z * w)
+        if out is None:  # no gate open: no expert acts
+            out = self.dense(x).reshape(h.shape[0], -1)
+        else:
+            self.latent(latent)
         return out.reshape(*lead, -1)
 
     def dense(self, x: torch.Tensor) -> torch.Tensor:
