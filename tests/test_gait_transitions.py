@@ -206,3 +206,24 @@ def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_fir
     assert (env.command.gait_idx != gait).any()
     single = EnvCfg(num_envs=2)  # a one-gait run resamples its commands from the start, as before
     assert Trainer(single, ppo, tmp_path / "one", quiet=True).env.command.within_episodes
+
+
+def test_the_gait_observation_moves_to_the_new_gait_with_the_legs_and_a_reset_takes_it_at_once():
+    offsets, duty = gaits.gait_tables(NAMES)
+    trot, pace, bound = (NAMES.index(g) for g in ("trot", "pace", "bound"))
+    blend = gaits.GaitBlend(offsets, duty, np.array([trot, trot]), 1.0)
+    seen = []
+    for t in range(40):
+        g = pace if t >= 5 else trot
+        if t == 20:  # a reset: the env snaps, then updates on its next step
+            blend.snap(np.array([1]))
+        blend.update(np.array([g, bound if t >= 20 else trot]))
+        seen.append(blend.weights.copy())
+        blend.advance(np.array([0.05, 0.05], np.float32))
+    w = np.array(seen)  # (steps, worlds, gaits)
+    np.testing.assert_allclose(w.sum(-1), 1.0, atol=1e-6)
+    assert w[4, 0, trot] == 1.0 and w[-1, 0, pace] == pytest.approx(1.0)
+    mid = w[5:25, 0, pace]
+    assert 0 < mid[5] < 1 and np.all(np.diff(mid) >= 0) and np.abs(np.diff(w[:, 0], axis=0)).max() < 0.1
+    # world 1 reset onto bound (a snap) at step 20: no blend from trot
+    assert w[19, 1, trot] == 1.0 and w[20, 1, bound] == 1.0
