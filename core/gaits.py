@@ -189,7 +189,9 @@ class GaitBlend:
         self.gain = self.table_gain[gait_idx].copy()
         self.lead = self.table_lead[gait_idx].copy()
         """(N,) each world's feedforward lead [cycles]"""
-        self.weights = np.eye(len(duty), dtype=np.float32)[gait_idx]
+        self.table_onehot = np.eye(len(duty), dtype=np.float32)
+        """(G, G) each gait's one-hot"""
+        self.weights = self.table_onehot[gait_idx]
         """(N, G) how far each world is in each gait: the commanded gait's one-hot, moving over a change from
         the old gait's as the offsets do (the policy's `gait` observation, so it sees where the legs are)"""
         self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy(), self.lead.copy())
@@ -224,7 +226,7 @@ class GaitBlend:
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
             fl[snap] = self.table_lead[g]
-            self._from_weights[snap] = np.eye(len(self.table_duty), dtype=np.float32)[g]
+            self._from_weights[snap] = self.table_onehot[g]
             self.progress[new] = np.where(self._snap[new], 1.0, 0.0)
             self._snap[new] = False
         g = self.target
@@ -238,7 +240,7 @@ class GaitBlend:
         self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
         self.lead = (fl + (self.table_lead[g] - fl) * s).astype(np.float32)
-        to_w = np.eye(len(self.table_duty), dtype=np.float32)[g]
+        to_w = self.table_onehot[g]
         self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:

@@ -42,7 +42,8 @@ ACTOR_TERMS: tuple[ObsTerm, ...] = (
         lambda s: s.gait_onehot,
         1.0,
         "1",
-        "one-hot over gaits.names; over a gait change it moves from the old gait's to the new one's with the phase offsets",
+        "one-hot over gaits.names; over a gait change it moves from the old gait's to the new one's with the "
+        "phase offsets",
     ),
     ObsTerm("joint_pos", lambda s: s.q - s.q0, 1.0, "rad", "q - default_pose, policy joint order"),
     ObsTerm("joint_vel", lambda s: s.dq, 0.05, "rad/s", "joint velocities, policy joint order"),

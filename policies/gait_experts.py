@@ -23,12 +23,12 @@ from rsl_rl.modules import MLP
 
 class GaitExperts(nn.Module):
     """`num_gaits` MLPs over the same input; each row's output is its gate's weighted sum of their outputs
-    (the gate: the input's last `num_gaits` columns, the gait observation, a one-hot outside a change). `latent` sees the selected expert's last hidden layer (the lab's
-    latent-neuron plot taps it)."""
+    (the gate: the input's last `num_gaits` columns, the gait observation, a one-hot outside a change).
+    `latent` sees the same weighted sum of their last hidden layers (the lab's latent-neuron plot taps it)."""
 
     def __init__(self, input_dim: int, output_dim: int, hidden_dims, activation: str, num_gaits: int):
         super().__init__()
-        self.num_gaits = num_gaits
+        self.num_gaits, self.output_dim, self.width = num_gaits, output_dim, list(hidden_dims)[-1]
         self.experts = nn.ModuleList(
             MLP(input_dim, output_dim, hidden_dims, activation) for _ in range(num_gaits)
         )
@@ -40,7 +40,8 @@ class GaitExperts(nn.Module):
         h, gate = x[..., : -self.num_gaits], x[..., -self.num_gaits :]
         lead = h.shape[:-1]
         h, gate = h.reshape(-1, h.shape[-1]), gate.reshape(-1, self.num_gaits)
-        out = latent = None
+        out = h.new_zeros(h.shape[0], self.output_dim)
+        latent = h.new_zeros(h.shape[0], self.width)
         for g, e in enumerate(self.experts):
             rows = torch.nonzero(gate[:, g] > 0).squeeze(-1)
             if rows.numel() == 0:
@@ -49,15 +50,8 @@ class GaitExperts(nn.Module):
             for layer in list(e)[:-1]:
                 z = layer(z)
             w = gate.index_select(0, rows)[:, g : g + 1]
-            y = e[-1](z)
-            if out is None:
-                out = h.new_zeros(h.shape[0], y.shape[-1])
-                latent = h.new_zeros(h.shape[0], z.shape[-1])
-            out, latent = out.index_add(0, rows, y * w), latent.index_add(0, rows, z * w)
-        if out is None:  # no gate open: no expert acts
-            out = self.dense(x).reshape(h.shape[0], -1)
-        else:
-            self.latent(latent)
+            out, latent = out.index_add(0, rows, e[-1](z) * w), latent.index_add(0, rows, z * w)
+        self.latent(latent)
         return out.reshape(*lead, -1)
 
     def dense(self, x: torch.Tensor) -> torch.Tensor:
@@ -109,9 +103,11 @@ class GaitExpertModel(MLPModel):
         return _JitGaitExperts(self)
 
 
-class _OnnxGaitExperts(_OnnxMLPModel):
-    def __init__(self, model: GaitExpertModel, verbose: bool):
-        super().__init__(model, verbose)
+class _GatedExport:
+    """The exported forward: the raw gait columns beside the normalised observation, every expert weighted
+    by the gate (`GaitExperts.dense`, a graph without data-dependent row selection)."""
+
+    def _gated(self, model: GaitExpertModel) -> None:
         self.start, self.stop = model.gait_slice
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -119,11 +115,13 @@ class _OnnxGaitExperts(_OnnxMLPModel):
         return self.deterministic_output(self.mlp.dense(torch.cat([self.obs_normalizer(x), gate], dim=-1)))
 
 
-class _JitGaitExperts(_TorchMLPModel):
+class _OnnxGaitExperts(_GatedExport, _OnnxMLPModel):
+    def __init__(self, model: GaitExpertModel, verbose: bool):
+        super().__init__(model, verbose)
+        self._gated(model)
+
+
+class _JitGaitExperts(_GatedExport, _TorchMLPModel):
     def __init__(self, model: GaitExpertModel):
         super().__init__(model)
-        self.start, self.stop = model.gait_slice
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        gate = x[:, self.start : self.stop]
-        return self.deterministic_output(self.mlp(torch.cat([self.obs_normalizer(x), gate], dim=-1)))
+        self._gated(model)
