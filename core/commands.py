@@ -100,6 +100,8 @@ class VelocityCommand:
         """False holds commands fixed (eval, and worlds a user has steered)"""
         self.within_episodes = True
         """False draws commands and gaits only at resets (a gait-conditioned run's first stage)"""
+        self.gait_changes = True
+        """False keeps each world's gait for its episode while its commands resample (`gait_changes_from_steps`)"""
         self.held = np.zeros(num_envs, dtype=bool)
         """worlds whose commands a user set; they are never resampled"""
         self.drive_target = np.zeros((num_envs, VELOCITY_COLUMNS), dtype=np.float32)
@@ -175,6 +177,8 @@ class VelocityCommand:
             return
         self.timer += dt
         self.sample(np.flatnonzero(self.timer >= self.cfg.resample_s), gait=False)
+        if not self.gait_changes:
+            return
         self.gait_timer -= dt
         due = np.flatnonzero(self.gait_timer <= 0.0)
         if due.size:

@@ -50,6 +50,9 @@ class CommandCfg:
     until the run holds this many env steps; the gait changes and command resamples within episodes start
     after. With them from the start, no multi-gait run here learned to walk; from 8 M on, they cost the
     gaits' contact match, and later or fewer changes cost switch survival (reports/gaits/NOTES.md)"""
+    gait_changes_from_steps: int | None = None
+    """when gait changes within episodes start [env steps], if later than the command resamples'
+    `changes_from_steps`; None starts both together"""
     gait_change_s: tuple[float, float] = (2.0, 8.0)
     """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
     a change moves the legs to the new gait over `ActionCfg.gait_change_cycles` (core.gaits.GaitBlend)"""
@@ -249,6 +252,9 @@ class EnvCfg:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
         if not self.action.gait_change_cycles > 0:
             raise ValueError(f"gait_change_cycles must be positive, got {self.action.gait_change_cycles}")
+        g = self.commands.gait_changes_from_steps
+        if g is not None and g < 0:
+            raise ValueError(f"gait_changes_from_steps must be >= 0 or None, got {g}")
         if not 0.0 <= self.commands.gait_change_share <= 1.0:
             raise ValueError(f"gait_change_share must be in [0, 1], got {self.commands.gait_change_share}")
         c = self.commands

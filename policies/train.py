@@ -194,8 +194,9 @@ class Trainer:
         when changes within episodes start now."""
         c, cmd = self.env.cfg.commands, self.env.command
         on = not c.gaits or steps >= c.changes_from_steps
-        started = on and not cmd.within_episodes
-        cmd.within_episodes = on
+        gaits_on = on and (c.gait_changes_from_steps is None or steps >= c.gait_changes_from_steps)
+        started = (on and not cmd.within_episodes) or (gaits_on and not cmd.gait_changes)
+        cmd.within_episodes, cmd.gait_changes = on, gaits_on
         return started
 
     def holds(self, env_steps: int) -> bool:
@@ -300,7 +301,8 @@ class Trainer:
         for f in self.listeners:
             f(stats)
         if self._stage_changes(self.steps_done(it + 1)) and not self.quiet:
-            print("\ngaits and commands now change within episodes too", flush=True)
+            what = "gaits and commands" if self.env.command.gait_changes else "commands (gaits from later)"
+            print(f"\n{what} now change within episodes too", flush=True)
         if self.curriculum is not None and self.curriculum.update(self.steps_done(it + 1)) and not self.quiet:
             print(f"\ncurriculum: stage {self.curriculum.cfg.stages[self.curriculum.stage].name}", flush=True)
         if not self.quiet:

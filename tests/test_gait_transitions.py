@@ -227,3 +227,35 @@ def test_the_gait_observation_moves_to_the_new_gait_with_the_legs_and_a_reset_ta
     assert 0 < mid[5] < 1 and np.all(np.diff(mid) >= 0) and np.abs(np.diff(w[:, 0], axis=0)).max() < 0.1
     # world 1 reset onto bound (a snap) at step 20: no blend from trot
     assert w[19, 1, trot] == 1.0 and w[20, 1, bound] == 1.0
+
+
+def test_gait_changes_can_start_later_than_the_command_resamples(tmp_path):
+    from leglab.policies.ppo_cfg import PPOCfg
+    from leglab.policies.train import Trainer
+
+    cfg = EnvCfg(num_envs=8, gait="trot", episode_s=60.0)
+    cfg.commands.gaits = ("trot", "pace")
+    cfg.commands.gait_change_s = (0.1, 0.2)
+    cfg.commands.resample_s = 0.1
+    cfg.commands.changes_from_steps = 0
+    cfg.commands.gait_changes_from_steps = 2 * 8 * 8  # after two iterations
+    trainer = Trainer(cfg, PPOCfg(num_steps_per_env=8), tmp_path / "run", quiet=True)
+    env = trainer.env
+    assert env.command.within_episodes and not env.command.gait_changes
+    gait, cmd = env.command.gait_idx.copy(), env.command.values.copy()
+    zero = torch.zeros(8, env.num_actions)
+    for _ in range(20):  # 0.4 s: commands resample every 0.1 s, gaits keep
+        env.step(zero)
+    kept = ~env.terminated & (env.episode_length_buf.numpy() >= 20)
+    assert kept.any() and np.array_equal(env.command.gait_idx[kept], gait[kept])
+    assert not np.allclose(env.command.values[kept], cmd[kept])
+    trainer.run(iterations=2)
+    assert env.command.gait_changes
+    gait = env.command.gait_idx.copy()
+    for _ in range(20):
+        env.step(zero)
+    assert (env.command.gait_idx != gait).any()
+    bad = EnvCfg()
+    bad.commands.gait_changes_from_steps = -1
+    with pytest.raises(ValueError, match="gait_changes_from_steps"):
+        bad.validate()
