@@ -98,6 +98,13 @@ class ActionCfg:
     """how long a gait change takes, in cycles of the new gait (core.gaits.GaitBlend). Policies trained with
     few or no changes within episodes survived switches far better at 0.5 (reports/gaits/NOTES.md)"""
 
+    start_fade: bool | None = None
+    """after a reset, the feedforward (lift and stride) fades in from standing over `gait_change_cycles`
+    (all feet on the ground while its gain is under one half), instead of starting mid-gait while the robot
+    lands from its spawn height. None: on for gait-conditioned runs (`CommandCfg.gaits`), off elsewhere.
+    Measured: a five-gait policy's step fell in 34 % of its starts without it, 2 % with it
+    (reports/gaits/NOTES.md)"""
+
     def period_for(self, gait: str) -> float:
         """The nominal period [s] of `gait`; the period command scales it."""
         return float(self.gait_periods.get(gait, self.period))

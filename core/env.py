@@ -61,6 +61,9 @@ class VelocityEnv(VecEnv):
         self.command.heading_mode = (
             cfg.terrain == GRID if cfg.commands.heading is None else cfg.commands.heading
         )
+        fade = cfg.action.start_fade
+        self.start_fade = bool(cfg.commands.gaits) if fade is None else fade
+        """a reset fades the feedforward in from standing (`ActionCfg.start_fade`, resolved)"""
         self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
         self.gait_lift = gaits.gait_lifts(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
@@ -101,6 +104,7 @@ class VelocityEnv(VecEnv):
             self.command.gait_idx,
             self.cfg.action.gait_change_cycles,
             self.gait_lead,
+            start_fade=self.start_fade,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)

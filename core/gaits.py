@@ -162,7 +162,8 @@ class GaitBlend:
     gait-conditioned policy then learned to stand: reports/gaits/NOTES.md). Instead each leg's offset moves
     by the shortest way round the cycle, with a smoothstep over `cycles` of the clock, and the duty follows.
     Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
-    A world that resets takes its gait at once (`snap`). A per-gait feedforward lead (`lead`, cycles) moves
+    A world that resets takes its gait at once (`snap`); with `start_fade` its lift then fades in from
+    standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait feedforward lead (`lead`, cycles) moves
     with the duty, so a change between gaits that lead by different amounts does not jump the feedforward.
     """
 
@@ -173,6 +174,7 @@ class GaitBlend:
         gait_idx: np.ndarray,
         cycles: float = 1.0,
         lead: np.ndarray | None = None,
+        start_fade: bool = False,
     ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
@@ -183,6 +185,8 @@ class GaitBlend:
         """(G,) 0 for a gait without swing (stand)"""
         self.cycles = cycles
         """how long a change takes, in gait cycles"""
+        self.start_fade = start_fade
+        """a reset starts from standing and fades the lift in over `cycles`"""
         self.target = gait_idx.copy()
         self.offsets = self.table_offsets[gait_idx].copy()
         self.duty = self.table_duty[gait_idx].copy()
@@ -227,7 +231,9 @@ class GaitBlend:
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
             fl[snap] = self.table_lead[g]
             self._from_weights[snap] = self.table_onehot[g]
-            self.progress[new] = np.where(self._snap[new], 1.0, 0.0)
+            if self.start_fade:
+                fg[snap] = 0.0
+            self.progress[new] = np.where(self._snap[new] & ~self.start_fade, 1.0, 0.0)
             self._snap[new] = False
         g = self.target
         to_off, to_duty, to_gain = self.table_offsets[g], self.table_duty[g], self.table_gain[g]

@@ -130,12 +130,13 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
                 "p = 0.5 - phase/duty while phase < duty, else -0.5 + (1 - cos(pi (phase - duty)/(1 - duty)))/2 "
                 "(0 when duty is 1); feedforward += [p length_x for each leg, p length_y for each leg] @ joints",
             },
+            "start_fade": {"cycles": float(cfg.action.gait_change_cycles)} if env.start_fade else None,
             "clock": "clock += control_dt / (period[gait] period_scale) after each step, mod 1; "
             "phase[leg] = (clock + offsets[gait][leg]) mod 1; stance while phase < duty[gait]",
             "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "
             f"to the new gait's over {cfg.action.gait_change_cycles:g} cycle of the clock (smoothstep of the "
             "cycles since the change), the duty and the phase lead likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
-            "the gait applies at once",
+            "the gait applies at once (with start_fade, its feedforward then fades in: see SCHEMA.md)",
             "mapping": {
                 "leg_of_joint": list(robot.leg_of_joint),
                 "joint_dirs": _floats(robot.joint_dirs),

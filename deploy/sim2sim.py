@@ -49,6 +49,8 @@ class Controller:
             raise MetadataError(
                 f"gaits.mapping.swing_profile {g['mapping']['swing_profile']!r} is not known here"
             )
+        fade = g.get("start_fade")  # contracts from before it have none: the gait applies at once
+        self.fade_cycles = float(fade["cycles"]) if fade else 0.0
         self.leg_of_joint = np.array(g["mapping"]["leg_of_joint"], np.int64)
         self.joint_dirs = np.array(g["mapping"]["joint_dirs"], np.float64)
         c = meta["commands"]
@@ -76,6 +78,14 @@ class Controller:
     def reset(self, clock: float) -> None:
         self.clock = clock
         self.feedback = np.zeros(len(self.names))
+        self.fade = 0.0 if self.fade_cycles > 0 else 1.0
+        """how far the start's fade-in has gone, 0 → 1 (`gaits.start_fade`)"""
+
+    @property
+    def gain(self) -> float:
+        """The feedforward's gain: a smoothstep of the fade-in after a reset, then 1."""
+        s = min(max(self.fade, 0.0), 1.0)
+        return s * s * (3.0 - 2.0 * s)
 
     # -- the gait clock and the feedforward (seed 000's oscillator) --------------------------------
     @property
@@ -83,7 +93,7 @@ class Controller:
         return np.mod(self.clock + self.offsets, 1.0)
 
     def desired_contacts(self) -> np.ndarray:
-        return self.phase < self.duty
+        return (self.phase < self.duty) | (self.gain < 0.5)
 
     @property
     def ff_phase(self) -> np.ndarray:
@@ -99,7 +109,7 @@ class Controller:
         s = np.clip((ph - start) / max(1.0 - start, 1e-6), 0.0, 1.0)
         lift = np.where(ph >= start, np.sqrt(np.sin(np.pi * s)), 0.0)
         lift *= self.meta["gaits"]["amplitude"] * self.command["amplitude_scale"]
-        return lift[self.leg_of_joint] * self.joint_dirs + self.stride()
+        return (lift[self.leg_of_joint] * self.joint_dirs + self.stride()) * self.gain
 
     def stride(self) -> np.ndarray:
         st = self.meta["gaits"].get("stride") or {"gain": 0.0}  # a contract from before strides has none
@@ -118,7 +128,10 @@ class Controller:
 
     def advance(self) -> None:
         dt = self.meta["control"]["control_dt"]
-        self.clock = float(np.mod(self.clock + dt / (self.period * self.command["period_scale"]), 1.0))
+        cycles = dt / (self.period * self.command["period_scale"])
+        self.clock = float(np.mod(self.clock + cycles, 1.0))
+        if self.fade_cycles > 0:
+            self.fade = min(self.fade + cycles / self.fade_cycles, 1.0)
 
     # -- observation and action --------------------------------------------------------------------
     def observe(self, data: mujoco.MjData) -> np.ndarray:

@@ -172,6 +172,11 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "bound", {"kind": "joint"}),
         ("toy_biped", "walk", {"stride": 1.0}),
         ("quadruped", "trot", {"height_map": True}),  # a perceptive policy, on flat ground
+        (
+            "quadruped",
+            "step",
+            {"gaits": ("step", "trot")},
+        ),  # gait-conditioned: mid-way through the start's fade
     ],
 )
 def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, action):
@@ -179,11 +184,15 @@ def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, 
     (with a stride and a phase lead, the feedforward the contract describes is the env's)."""
     action = dict(action)
     cfg = EnvCfg(robot=robot, gait=gait, num_envs=2, height_map=action.pop("height_map", False))
+    cfg.commands.gaits = action.pop("gaits", ())
     cfg.action = ActionCfg(**action)
     env = VelocityEnv(cfg)
     rng = np.random.default_rng(0)
     hold = {"vx": 0.4, "vy": -0.2, "yaw": 0.3, "period_scale": 1.2, "amplitude_scale": 0.8}
     env.command.hold(hold, gait)
+    if cfg.commands.gaits:  # each world starts on the held gait, its feedforward fading in
+        env.reset_now(np.arange(2))
+        assert env.start_fade
     for _ in range(5):  # a state the policy would meet: moving, mid-gait, with a feedback
         env.step(torch.from_numpy(rng.normal(size=(2, env.num_actions)).astype(np.float32)))
     actor = build_actor(env.get_observations(), PPOCfg(), env.num_actions)
@@ -198,6 +207,8 @@ def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, 
 
     ctrl = Controller(meta, model, gait, hold)
     ctrl.clock, ctrl.feedback = float(env.clock[0]), env.feedback[0].astype(np.float64)
+    ctrl.fade = float(env.blend.progress[0])
+    assert (ctrl.gain < 1.0) == bool(cfg.commands.gaits)
     assert np.allclose(ctrl.observe(data), env_obs, atol=1e-5)
     u = rng.normal(size=(2, env.num_actions)).astype(np.float32)
     assert np.allclose(ctrl.act(u[0]), env.joint_targets(u)[0], atol=1e-5)

@@ -259,3 +259,36 @@ def test_gait_changes_can_start_later_than_the_command_resamples(tmp_path):
     bad.commands.gait_changes_from_steps = -1
     with pytest.raises(ValueError, match="gait_changes_from_steps"):
         bad.validate()
+
+
+def test_a_reset_with_start_fade_stands_then_fades_the_gait_in_over_a_cycle():
+    offsets, duty = gaits.gait_tables(NAMES)
+    step = NAMES.index("step")
+    blend = gaits.GaitBlend(offsets, duty, np.array([step, step]), 1.0, start_fade=True)
+    blend.snap(np.array([0]))
+    blend.update(np.array([step, step]))
+    assert blend.gain[0] == 0.0 and blend.gain[1] == 1.0  # only the reset world starts from standing
+    assert np.allclose(blend.offsets, offsets[step]) and np.allclose(
+        blend.weights[0], blend.table_onehot[step]
+    )
+    phase = gaits.leg_phases(np.zeros(2, np.float32), blend.offsets)
+    assert blend.desired_contact(phase)[0].all()  # every foot down while the gain is under one half
+    gains = []
+    for _ in range(12):
+        blend.advance(np.full(2, 0.1, np.float32))
+        blend.update(np.array([step, step]))
+        gains.append(float(blend.gain[0]))
+    assert np.all(np.diff(gains) >= 0) and gains[4] < 1.0 and gains[9] == 1.0  # over one cycle, then held
+    assert max(np.diff([0.0, *gains])) < 0.2  # no jump
+    plain = gaits.GaitBlend(offsets, duty, np.array([step]), 1.0)
+    plain.snap(np.array([0]))
+    plain.update(np.array([step]))
+    assert plain.gain[0] == 1.0  # without it a reset starts mid-gait, as before
+
+
+def test_gait_conditioned_runs_fade_in_at_a_reset_and_single_gait_runs_do_not():
+    multi = EnvCfg(num_envs=2)
+    multi.commands.gaits = ("trot", "pace")
+    assert VelocityEnv(multi).start_fade and not VelocityEnv(EnvCfg(num_envs=2)).start_fade
+    multi.action.start_fade = False
+    assert not VelocityEnv(multi).start_fade
