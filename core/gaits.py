@@ -163,8 +163,9 @@ class GaitBlend:
     by the shortest way round the cycle, with a smoothstep over `cycles` of the clock, and the duty follows.
     Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
     A world that resets takes its gait at once (`snap`); with `start_fade` its lift then fades in from
-    standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait feedforward lead (`lead`, cycles) moves
-    with the duty, so a change between gaits that lead by different amounts does not jump the feedforward.
+    standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait
+    feedforward lead (`lead`, cycles) moves with the duty, so a change between gaits that lead by different
+    amounts does not jump the feedforward.
     """
 
     def __init__(
@@ -231,9 +232,9 @@ class GaitBlend:
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
             fl[snap] = self.table_lead[g]
             self._from_weights[snap] = self.table_onehot[g]
-            if self.start_fade:
+            if self.start_fade:  # the reset world fades in from a gain of 0, as a change out of stand does
                 fg[snap] = 0.0
-            self.progress[new] = np.where(self._snap[new] & ~self.start_fade, 1.0, 0.0)
+            self.progress[new] = np.where(self._snap[new], 0.0 if self.start_fade else 1.0, 0.0)
             self._snap[new] = False
         g = self.target
         to_off, to_duty, to_gain = self.table_offsets[g], self.table_duty[g], self.table_gain[g]

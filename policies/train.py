@@ -190,8 +190,8 @@ class Trainer:
         self._hook_logger()
 
     def _stage_changes(self, steps: int) -> bool:
-        """A gait-conditioned run draws gaits and commands only at resets until `changes_from_steps`; True
-        when changes within episodes start now."""
+        """A gait-conditioned run draws gaits and commands only at resets until `changes_from_steps`, and keeps
+        each episode's gait until `gait_changes_from_steps` where that is later; True when either starts now."""
         c, cmd = self.env.cfg.commands, self.env.command
         on = not c.gaits or steps >= c.changes_from_steps
         gaits_on = on and (c.gait_changes_from_steps is None or steps >= c.gait_changes_from_steps)

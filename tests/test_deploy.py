@@ -172,11 +172,8 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "bound", {"kind": "joint"}),
         ("toy_biped", "walk", {"stride": 1.0}),
         ("quadruped", "trot", {"height_map": True}),  # a perceptive policy, on flat ground
-        (
-            "quadruped",
-            "step",
-            {"gaits": ("step", "trot")},
-        ),  # gait-conditioned: mid-way through the start's fade
+        # gait-conditioned: mid-way through the start's fade
+        ("quadruped", "step", {"gaits": ("step", "trot")}),
     ],
 )
 def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, action):
