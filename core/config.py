@@ -64,6 +64,10 @@ class CommandCfg:
     the policy learns slowly can be drawn more often (gait-conditioned runs only)"""
 
 
+CONDITIONED_STRIDES: dict[str, float] = {"pace": 2.0, "pronk": 1.5}
+"""the stride gains a gait-conditioned run gives these gaits when `ActionCfg.gait_strides` is None"""
+
+
 @dataclass
 class ActionCfg:
     kind: str = "instruction"
@@ -83,6 +87,11 @@ class ActionCfg:
     """gain of the stride the feedforward carries (core.stride): 1 sweeps each stance foot back at the
     commanded body velocity, 0 leaves the lift alone (before issue 19: the trot met its speed target in
     0.75 M env steps with it, not in 2.5 M without)"""
+    gait_strides: dict[str, float] | None = None
+    """per-gait overrides of `stride`. None: `CONDITIONED_STRIDES` for gait-conditioned runs
+    (`CommandCfg.gaits`), none for one-gait runs. A five-gait policy's pace and pronk walked at 0.2 m/s of
+    a 0.5 m/s command at gain 1; the same policy, evaluated at 2, walked pace at 0.38 m/s
+    (reports/gaits/NOTES.md)"""
     phase_lead: float = 0.1
     """the feedforward (lift and stride) runs this many cycles ahead of the contact schedule, covering the
     PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early;
@@ -108,6 +117,13 @@ class ActionCfg:
     def period_for(self, gait: str) -> float:
         """The nominal period [s] of `gait`; the period command scales it."""
         return float(self.gait_periods.get(gait, self.period))
+
+    def stride_for(self, gait: str, conditioned: bool = False) -> float:
+        """The stride gain of `gait`; `conditioned`: in a gait-conditioned run (what None resolves by)."""
+        table = self.gait_strides
+        if table is None:
+            table = CONDITIONED_STRIDES if conditioned else {}
+        return float(table.get(gait, self.stride))
 
     def lead_for(self, gait: str) -> float:
         """How far `gait`'s feedforward runs ahead of its contact schedule [cycles]."""
@@ -247,6 +263,13 @@ class EnvCfg:
                 raise ValueError(
                     f"gait_periods names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
                 )
+        for g, k in (self.action.gait_strides or {}).items():
+            if g not in known:
+                raise ValueError(
+                    f"gait_strides names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
+                )
+            if not (math.isfinite(k) and k >= 0):
+                raise ValueError(f"gait_strides[{g!r}] must be a finite gain ≥ 0, got {k}")
         for g, lead in self.action.gait_phase_leads.items():
             if g not in known:
                 raise ValueError(
@@ -294,10 +317,16 @@ class EnvCfg:
         d = dict(d)
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
         # a run saved before per-gait periods played every gait at `period`; one saved before strides and
-        # phase leads had neither
+        # phase leads had neither, and one saved before per-gait strides had one gain for every gait
         act = ActionCfg(
             **(
-                {"gait_periods": {}, "stride": 0.0, "phase_lead": 0.0, "gait_phase_leads": {}}
+                {
+                    "gait_periods": {},
+                    "stride": 0.0,
+                    "phase_lead": 0.0,
+                    "gait_phase_leads": {},
+                    "gait_strides": {},
+                }
                 | d.pop("action")
             )
         )

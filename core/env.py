@@ -68,6 +68,11 @@ class VelocityEnv(VecEnv):
         self.gait_lift = gaits.gait_lifts(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
         self.gait_lead = np.array([self.cfg.action.lead_for(g) for g in self.gait_names], np.float32)
+        conditioned = bool(cfg.commands.gaits)
+        self.gait_stride = np.array(
+            [self.cfg.action.stride_for(g, conditioned) for g in self.gait_names], np.float32
+        )
+        """(G,) each gait's stride gain (`ActionCfg.stride`, `gait_strides`)"""
         """(G,) each gait's feedforward lead [cycles] (`ActionCfg.phase_lead`, `gait_phase_leads`)"""
         """nominal period of each gait [s], indexed like the gait tables"""
 
@@ -105,6 +110,7 @@ class VelocityEnv(VecEnv):
             self.cfg.action.gait_change_cycles,
             self.gait_lead,
             start_fade=self.start_fade,
+            stride=self.gait_stride,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
@@ -233,8 +239,8 @@ class VelocityEnv(VecEnv):
         self.a_ff = gaits.lift_to_joints(self.lift, self.robot.leg_of_joint, self.robot.joint_dirs)
         self.stride_feet = None
         """each foot's planar offset along the reference stride (N, legs, 2) [m], None without a stride"""
-        if a.stride:
-            cmd, gain = self.command.cmd, b.gain * a.stride
+        if self.gait_stride.any():
+            cmd, gain = self.command.cmd, b.gain * b.stride
             self.stride_feet = self.stride.foot_offsets(ref_phase, self.duty, self.period, cmd, gain)
             self.a_ff += self.stride.offsets(self.stride_feet)
 

@@ -164,8 +164,8 @@ class GaitBlend:
     Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
     A world that resets takes its gait at once (`snap`); with `start_fade` its lift then fades in from
     standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait
-    feedforward lead (`lead`, cycles) moves with the duty, so a change between gaits that lead by different
-    amounts does not jump the feedforward.
+    feedforward lead (`lead`, cycles) and stride gain (`stride`) move with the duty, so a change between
+    gaits that lead or stride by different amounts does not jump the feedforward.
     """
 
     def __init__(
@@ -176,12 +176,15 @@ class GaitBlend:
         cycles: float = 1.0,
         lead: np.ndarray | None = None,
         start_fade: bool = False,
+        stride: np.ndarray | None = None,
     ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
         self.table_duty = duty.astype(np.float32)
         self.table_lead = np.zeros(len(duty), np.float32) if lead is None else lead.astype(np.float32)
         """(G,) how far each gait's feedforward runs ahead of its schedule [cycles]"""
+        self.table_stride = np.ones(len(duty), np.float32) if stride is None else stride.astype(np.float32)
+        """(G,) each gait's stride gain (`ActionCfg.stride_for`)"""
         self.table_gain = (duty < 1.0).astype(np.float32)
         """(G,) 0 for a gait without swing (stand)"""
         self.cycles = cycles
@@ -194,12 +197,20 @@ class GaitBlend:
         self.gain = self.table_gain[gait_idx].copy()
         self.lead = self.table_lead[gait_idx].copy()
         """(N,) each world's feedforward lead [cycles]"""
+        self.stride = self.table_stride[gait_idx].copy()
+        """(N,) each world's stride gain, moving with the duty as the lead does"""
         self.table_onehot = np.eye(len(duty), dtype=np.float32)
         """(G, G) each gait's one-hot"""
         self.weights = self.table_onehot[gait_idx]
         """(N, G) how far each world is in each gait: the commanded gait's one-hot, moving over a change from
         the old gait's as the offsets do (the policy's `gait` observation, so it sees where the legs are)"""
-        self._from = (self.offsets.copy(), self.duty.copy(), self.gain.copy(), self.lead.copy())
+        self._from = (
+            self.offsets.copy(),
+            self.duty.copy(),
+            self.gain.copy(),
+            self.lead.copy(),
+            self.stride.copy(),
+        )
         self._from_weights = self.weights.copy()
         self.progress = np.ones(len(gait_idx), np.float32)
         """(N,) how far each world's change has gone, 0 → 1"""
@@ -216,21 +227,22 @@ class GaitBlend:
     def update(self, gait_idx: np.ndarray) -> None:
         """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
         new = np.flatnonzero((gait_idx != self.target) | self._snap)
-        fo, fd, fg, fl = self._from
+        fo, fd, fg, fl, fs = self._from
         if new.size:
             self.target[new] = gait_idx[new]
-            fo[new], fd[new], fg[new], fl[new] = (
+            fo[new], fd[new], fg[new], fl[new], fs[new] = (
                 self.offsets[new],
                 self.duty[new],
                 self.gain[new],
                 self.lead[new],
+                self.stride[new],
             )
             self._from_weights[new] = self.weights[new]
             # a world that reset has no "from": it starts on its gait
             snap = new[self._snap[new]]
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
-            fl[snap] = self.table_lead[g]
+            fl[snap], fs[snap] = self.table_lead[g], self.table_stride[g]
             self._from_weights[snap] = self.table_onehot[g]
             if self.start_fade:  # the reset world fades in from a gain of 0, as a change out of stand does
                 fg[snap] = 0.0
@@ -247,6 +259,7 @@ class GaitBlend:
         self.duty = (from_duty + (to_duty - from_duty) * s).astype(np.float32)
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
         self.lead = (fl + (self.table_lead[g] - fl) * s).astype(np.float32)
+        self.stride = (fs + (self.table_stride[g] - fs) * s).astype(np.float32)
         to_w = self.table_onehot[g]
         self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
 

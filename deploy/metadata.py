@@ -122,10 +122,11 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "phase_leads": _floats(env.gait_lead),
             "stride": {
                 "gain": float(cfg.action.stride),
+                "gains": _floats(env.gait_stride),
                 "feet": [_floats(f) for f in env.stride.feet],
                 "joints": [_floats(r) for r in env.stride.joints],
                 "profile": "linear_stance_cosine_swing",
-                "formula": "phase below is the feedforward's, (phase + phase_leads[gait]) mod 1; with stance_s = period[gait] period_scale duty[gait] gain, each leg's stride "
+                "formula": "phase below is the feedforward's, (phase + phase_leads[gait]) mod 1; with stance_s = period[gait] period_scale duty[gait] gains[gait], each leg's stride "
                 "length_x = (vx - yaw feet[leg][1]) stance_s and length_y = (vy + yaw feet[leg][0]) stance_s; "
                 "p = 0.5 - phase/duty while phase < duty, else -0.5 + (1 - cos(pi (phase - duty)/(1 - duty)))/2 "
                 "(0 when duty is 1); feedforward += [p length_x for each leg, p length_y for each leg] @ joints",
@@ -135,7 +136,7 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "phase[leg] = (clock + offsets[gait][leg]) mod 1; stance while phase < duty[gait]",
             "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "
             f"to the new gait's over {cfg.action.gait_change_cycles:g} cycle of the clock (smoothstep of the "
-            "cycles since the change), the duty and the phase lead likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
+            "cycles since the change), the duty, the phase lead and the stride gain likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
             "the gait applies at once (with start_fade, its feedforward then fades in: see SCHEMA.md)",
             "mapping": {
                 "leg_of_joint": list(robot.leg_of_joint),
@@ -273,7 +274,7 @@ def format_table(meta: dict) -> str:
             f"{n} (T {t:g} s, duty {d:g})" for n, t, d in zip(g["names"], g["period"], g["duty"], strict=True)
         ),
         f"{'':<14} default {g['default']}; trained on {', '.join(g['trained'])}; amplitude {g['amplitude']:g} rad;"
-        f" stride gain {(g.get('stride') or {}).get('gain', 0.0):g}; feedforward"
+        f" stride gain {_stride_gains(g)}; feedforward"
         f" {', '.join(f'{x:g}' for x in sorted(set(g.get('phase_leads') or [g.get('phase_lead', 0.0)])))} cycle ahead",
         f"{'commands':<14} "
         + ", ".join(
@@ -293,3 +294,11 @@ def format_table(meta: dict) -> str:
         ),
     ]
     return "\n".join(rows)
+
+
+def _stride_gains(g: dict) -> str:
+    """The contract's stride gain, with the gaits that have their own ("1, pace 2")."""
+    st = g.get("stride") or {}
+    base = float(st.get("gain", 0.0))
+    own = [f"{n} {k:g}" for n, k in zip(g["names"], st.get("gains") or [], strict=False) if k != base]
+    return ", ".join([f"{base:g}", *own])

@@ -113,12 +113,14 @@ class Controller:
 
     def stride(self) -> np.ndarray:
         st = self.meta["gaits"].get("stride") or {"gain": 0.0}  # a contract from before strides has none
-        if not st["gain"] or self.duty >= 1.0:
+        # per-gait gains, in `names` order; a contract from before them has one gain for every gait
+        gain = st["gains"][self.gait] if "gains" in st else st["gain"]
+        if not gain or self.duty >= 1.0:
             return np.zeros(len(self.names))
         if st["profile"] != "linear_stance_cosine_swing":
             raise MetadataError(f"gaits.stride.profile {st['profile']!r} is not known here")
         feet, c = np.array(st["feet"], np.float64), self.command
-        stance_s = self.period * c["period_scale"] * self.duty * st["gain"]
+        stance_s = self.period * c["period_scale"] * self.duty * gain
         length_x = (c["vx"] - c["yaw"] * feet[:, 1]) * stance_s
         length_y = (c["vy"] + c["yaw"] * feet[:, 0]) * stance_s
         ph = self.ff_phase

@@ -174,6 +174,8 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "trot", {"height_map": True}),  # a perceptive policy, on flat ground
         # gait-conditioned: mid-way through the start's fade
         ("quadruped", "step", {"gaits": ("step", "trot")}),
+        # gait-conditioned pace: a stride gain of its own (ActionCfg.gait_strides)
+        ("quadruped", "pace", {"gaits": ("trot", "pace")}),
     ],
 )
 def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, action):

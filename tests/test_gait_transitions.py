@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from leglab.core import gaits
-from leglab.core.config import ActionCfg, EnvCfg
+from leglab.core.config import CONDITIONED_STRIDES, ActionCfg, EnvCfg
 from leglab.core.env import VelocityEnv
 
 NAMES = gaits.GAIT_NAMES
@@ -292,3 +292,57 @@ def test_gait_conditioned_runs_fade_in_at_a_reset_and_single_gait_runs_do_not():
     assert VelocityEnv(multi).start_fade and not VelocityEnv(EnvCfg(num_envs=2)).start_fade
     multi.action.start_fade = False
     assert not VelocityEnv(multi).start_fade
+
+
+def test_a_gait_conditioned_pace_strides_further_and_the_gain_moves_with_the_blend():
+    cfg = EnvCfg(num_envs=32, gait="trot")
+    cfg.commands.gaits = ("trot", "pace")
+    env = VelocityEnv(cfg)
+    trot, pace = env.gait_names.index("trot"), env.gait_names.index("pace")
+    assert env.gait_stride[pace] == CONDITIONED_STRIDES["pace"] > env.gait_stride[trot] == 1.0
+    env.command.hold({"vx": 0.5}, "trot")
+    env.reset_now(np.arange(32))
+    zero = torch.zeros(32, env.num_actions)
+    steps, reach = [], []
+    for t in range(200):
+        if t == 100:  # past the start's fade-in
+            env.command.apply(np.arange(32), "gait", "pace")
+        prev = env.a_ff.copy()
+        env.step(zero)
+        kept = ~env.terminated
+        steps.append(np.abs(env.a_ff - prev)[kept].max(initial=0.0))
+        reach.append(np.abs(env.stride_feet[..., 0]).max())  # the longest fore-aft foot offset [m]
+    assert np.allclose(env.blend.stride, CONDITIONED_STRIDES["pace"])
+    # the same command strides twice as far under pace (half a stride either way of the foot's rest)
+    assert max(reach[-25:]) == pytest.approx(2.0 * max(reach[75:100]), rel=0.05)
+    assert max(steps[100:140]) <= 1.2 * max(max(steps[50:100]), max(steps[150:]))
+
+
+def test_one_gait_runs_keep_one_stride_unless_told_and_old_runs_load_as_they_trained():
+    one = VelocityEnv(EnvCfg(num_envs=2, gait="pace"))
+    assert np.all(one.gait_stride == 1.0)  # the conditioned gains apply to gait-conditioned runs only
+    told = EnvCfg(num_envs=2, gait="pace")
+    told.action.gait_strides = {"pace": 1.5}
+    gains = dict(zip(one.gait_names, VelocityEnv(told).gait_stride, strict=True))
+    assert gains["pace"] == 1.5 and gains["trot"] == 1.0
+    multi = EnvCfg(num_envs=2)
+    multi.commands.gaits = ("trot", "pace")
+    saved = multi.to_dict()
+    del saved["action"]["gait_strides"]  # a run saved before per-gait strides had one gain for all
+    old = EnvCfg.from_dict(saved)
+    assert old.action.gait_strides == {} and old.action.stride_for("pace", conditioned=True) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("strides", "message"),
+    [
+        ({"gallop": 2.0}, "gait_strides names an unknown gait 'gallop'; valid gaits: "),
+        ({"pace": -1.0}, r"gait_strides\['pace'\] must be a finite gain ≥ 0"),
+        ({"pace": float("nan")}, r"gait_strides\['pace'\] must be a finite gain ≥ 0"),
+    ],
+)
+def test_a_gait_stride_for_no_gait_or_out_of_range_is_a_one_line_error(strides, message):
+    cfg = EnvCfg(num_envs=2)
+    cfg.action.gait_strides = strides
+    with pytest.raises(ValueError, match=message):
+        cfg.validate()
