@@ -11,6 +11,7 @@ from ..core.config import ACTIONS, ActionCfg, EnvCfg
 from ..core.terrain.levels import LevelCfg
 from ..policies.evaluate import EvalCommand
 from ..policies.ppo_cfg import PPOCfg
+from . import overrides
 
 
 @dataclass
@@ -73,6 +74,10 @@ class Task:
     gait_experts: bool = False
     """with --gaits (two or more): one MLP per gait in the actor and the critic, the gait one-hot choosing
     which acts, so the gaits do not share weights (mlp and oracle)"""
+    set: tuple[str, ...] = ()
+    """config fields the flags above do not reach, KEY=VALUE with KEY under env. (core.config.EnvCfg) or ppo.
+    (policies.ppo_cfg.PPOCfg) and VALUE in JSON, applied after the flags: `--set
+    env.commands.gait_change_share=0.5 ppo.num_mini_batches=8`; the run's config.json records them"""
 
     def ppo_cfg(self, env: EnvCfg | None = None) -> PPOCfg:
         """PPO for this task (`PPOCfg.for_task` on `env`, by default this task's `env_cfg()`) with the flags'
@@ -83,7 +88,7 @@ class Task:
         env = env or self.env_cfg()
         if self.gait_experts and len(env.commands.gaits) < 2:
             raise ValueError("--gait-experts gives each gait of --gaits its own MLP: name two gaits or more")
-        return PPOCfg.for_task(
+        ppo = PPOCfg.for_task(
             env,
             self.policy,
             estimator=not (self.no_estimator or self.no_wm),
@@ -92,6 +97,7 @@ class Task:
             **hidden_layers(self.hidden_dims, self.policy),
             **({"gait_experts": True} if self.gait_experts else {}),
         )
+        return overrides.apply(ppo, overrides.parse(self.set)["ppo"], "ppo")
 
     def run_name(self, name: str) -> str:
         """A run folder's last part: the action or method, then the policy family unless it is the MLP."""
@@ -126,6 +132,7 @@ class Task:
             PPOCfg(policy=self.policy).height_scan if self.height_scan is None else self.height_scan
         )
         cfg.height_map = self.height_map
+        overrides.apply(cfg, overrides.parse(self.set)["env"], "env")
         cfg.validate()
         return cfg
 

@@ -103,6 +103,13 @@ def test_eval_with_corrupt_checkpoint_is_a_clear_error(tiny_run, tmp_path):
         (["eval", "--run-dir", "runs/none", "--terrain", "lava", "--level", "2"], "valid terrains"),
         (["report", "terrain", "--env-steps", "0"], "--env-steps must be positive"),
         (["serve", "--stream-cpu", "0"], "--stream-cpu is a share of the machine's CPU, in (0, 1]"),
+        (["train", "--set", "env.commands.gait_shar=0.5"], "has no field 'gait_shar'; valid: vx, vy"),
+        (["train", "--set", "env.action.stride=fast"], "'fast' does not fit the field (float, now 1.0)"),
+        (["train", "--set", "world.seed=1"], "KEY starts with one of env, ppo"),
+        (["train", "--set", "env.seed"], "--set takes KEY=VALUE"),
+        (["train", "--set", "env.commands=1"], "name one of its fields (vx, vy"),
+        (["train", "--set", "env.commands.gait_change_share=1.5"], "gait_change_share must be in [0, 1]"),
+        (["serve", "--set", "ppo.num_mini_batchs=8"], "has no field 'num_mini_batchs'"),
         (["serve", "--stream-cpu", "1.5"], "--stream-cpu is a share of the machine's CPU, in (0, 1]"),
         (
             ["train", "--env-steps", "100", "--iterations", "2"],
@@ -347,3 +354,26 @@ def test_hidden_dims_set_the_networks_widths_and_a_played_run_rebuilds_them(tmp_
         assert "--hidden-dims takes one or more positive widths" in capsys.readouterr().err
     assert main([*args, "--hidden-dims", "64", "--policy", "huwo"]) != 0  # a transformer has no such layers
     assert "huwo is sized by --memory-dim" in capsys.readouterr().err
+
+
+def test_set_reaches_config_fields_no_flag_names_and_the_run_records_them(tmp_path):
+    from leglab.app.train_cmd import Train
+
+    sets = (
+        "env.commands.gait_change_share=0.5",
+        "env.commands.gait_changes_from_steps=17000000",
+        'env.action.gait_strides={"pace": 1.5}',
+        "env.commands.vx=[0, 1]",
+        "ppo.num_mini_batches=8",
+    )
+    task = Train(gaits=("trot", "pace"), set=sets)
+    cfg, ppo = task.env_cfg(), task.ppo_cfg()
+    assert cfg.commands.gait_change_share == 0.5 and cfg.commands.gait_changes_from_steps == 17_000_000
+    assert cfg.action.gait_strides == {"pace": 1.5} and cfg.commands.vx == (0.0, 1.0)
+    assert ppo.num_mini_batches == 8 and Train(gaits=("trot", "pace")).ppo_cfg().num_mini_batches == 4
+    d = tmp_path / "set"
+    args = ["train", "--gaits", "trot", "pace", "--num-envs", "8", "--iterations", "1", "--no-record"]
+    assert main([*args, "--run-dir", str(d), "--set", *sets]) == 0
+    saved = json.loads((d / "config.json").read_text())
+    assert saved["env"]["commands"]["gait_change_share"] == 0.5 and saved["ppo"]["num_mini_batches"] == 8
+    assert saved["env"]["action"]["gait_strides"] == {"pace": 1.5}
