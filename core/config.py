@@ -258,23 +258,16 @@ class EnvCfg:
         for g in (self.gait, *self.commands.gaits):
             get_gait(g, legs)
         known = {g for table in GAIT_TABLES.values() for g in table}
-        for g in self.action.gait_periods:
-            if g not in known:
-                raise ValueError(
-                    f"gait_periods names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
-                )
+        for name in ("gait_periods", "gait_strides", "gait_phase_leads"):
+            for g in getattr(self.action, name) or {}:
+                if g not in known:
+                    raise ValueError(
+                        f"{name} names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
+                    )
         for g, k in (self.action.gait_strides or {}).items():
-            if g not in known:
-                raise ValueError(
-                    f"gait_strides names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
-                )
             if not (math.isfinite(k) and k >= 0):
                 raise ValueError(f"gait_strides[{g!r}] must be a finite gain ≥ 0, got {k}")
         for g, lead in self.action.gait_phase_leads.items():
-            if g not in known:
-                raise ValueError(
-                    f"gait_phase_leads names an unknown gait {g!r}; valid gaits: {', '.join(sorted(known))}"
-                )
             if not 0.0 <= lead < 1.0:
                 raise ValueError(f"gait_phase_leads[{g!r}] must be in [0, 1) cycles, got {lead}")
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}

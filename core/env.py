@@ -67,14 +67,14 @@ class VelocityEnv(VecEnv):
         self.gait_offsets, self.gait_duty = gaits.gait_tables(self.gait_names, self.robot.num_feet)
         self.gait_lift = gaits.gait_lifts(self.gait_names, self.robot.num_feet)
         self.gait_period = np.array([self.cfg.action.period_for(g) for g in self.gait_names], np.float32)
+        """nominal period of each gait [s], indexed like the gait tables"""
         self.gait_lead = np.array([self.cfg.action.lead_for(g) for g in self.gait_names], np.float32)
+        """(G,) each gait's feedforward lead [cycles] (`ActionCfg.phase_lead`, `gait_phase_leads`)"""
         conditioned = bool(cfg.commands.gaits)
         self.gait_stride = np.array(
             [self.cfg.action.stride_for(g, conditioned) for g in self.gait_names], np.float32
         )
         """(G,) each gait's stride gain (`ActionCfg.stride`, `gait_strides`)"""
-        """(G,) each gait's feedforward lead [cycles] (`ActionCfg.phase_lead`, `gait_phase_leads`)"""
-        """nominal period of each gait [s], indexed like the gait tables"""
 
         m = self.sim.model
         self.q0 = np.array(self.robot.default_pose, dtype=np.float32)
