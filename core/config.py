@@ -106,6 +106,10 @@ class ActionCfg:
     gait_change_cycles: float = 1.0
     """how long a gait change takes, in cycles of the new gait (core.gaits.GaitBlend). Policies trained with
     few or no changes within episodes survived switches far better at 0.5 (reports/gaits/NOTES.md)"""
+    gait_change_align: bool = True
+    """a gait change also shifts all of the new gait's offsets by the one amount that moves the legs least
+    (core.gaits.least_move_shift): bound → pronk moves each pair a quarter cycle instead of the hind pair half
+    a cycle. Runs saved before it load with it off, as they trained"""
 
     start_fade: bool | None = None
     """after a reset, the feedforward (lift and stride) fades in from standing over `gait_change_cycles`
@@ -310,7 +314,8 @@ class EnvCfg:
         d = dict(d)
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
         # a run saved before per-gait periods played every gait at `period`; one saved before strides and
-        # phase leads had neither, and one saved before per-gait strides had one gain for every gait
+        # phase leads had neither, one saved before per-gait strides had one gain for every gait, and one
+        # saved before aligned changes moved each leg the shortest way alone
         act = ActionCfg(
             **(
                 {
@@ -319,6 +324,7 @@ class EnvCfg:
                     "phase_lead": 0.0,
                     "gait_phase_leads": {},
                     "gait_strides": {},
+                    "gait_change_align": False,
                 }
                 | d.pop("action")
             )

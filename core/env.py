@@ -111,6 +111,7 @@ class VelocityEnv(VecEnv):
             self.gait_lead,
             start_fade=self.start_fade,
             stride=self.gait_stride,
+            align=self.cfg.action.gait_change_align,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)

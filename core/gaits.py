@@ -155,6 +155,21 @@ def lift_to_joints(
     return (lift[:, list(leg_of_joint)] * np.asarray(joint_dirs, dtype=np.float32)).astype(np.float32)
 
 
+ALIGN_STEPS = 96
+"""the common shifts `least_move_shift` tries, evenly round the cycle (quarters and thirds among them)"""
+
+
+def least_move_shift(frm: np.ndarray, to: np.ndarray) -> np.ndarray:
+    """(N,) the shift c [cycles, in (−½, ½]] of the offsets `to` (N, legs) that makes the largest per-leg move
+    from `frm`, the shortest way round, least; among equals the least mean square move, then the smallest
+    |c|, so a change that no shift improves keeps c = 0."""
+    c = np.mod(np.arange(ALIGN_STEPS) / ALIGN_STEPS + 0.5, 1.0) - 0.5  # (K,) in [−½, ½)
+    d = np.abs(np.mod(to[:, None, :] + c[None, :, None] - frm[:, None, :] + 0.5, 1.0) - 0.5)  # (N, K, legs)
+    # lexicographic by a weighted sum: the terms' units are cycles, cycles² and cycles, all under 1
+    score = d.max(axis=2) + 1e-3 * (d * d).mean(axis=2) + 1e-6 * np.abs(c)[None, :]
+    return c[np.argmin(score, axis=1)].astype(np.float32)
+
+
 class GaitBlend:
     """Each world's current phase offsets, duty and swing gain, moving to a newly commanded gait over `cycles`.
 
@@ -166,6 +181,13 @@ class GaitBlend:
     standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait
     feedforward lead (`lead`, cycles) and stride gain (`stride`) move with the duty, so a change between
     gaits that lead or stride by different amounts does not jump the feedforward.
+
+    With `align`, a change first shifts the new gait's offsets all by one amount (`ALIGN_STEPS` candidates
+    round the cycle), the one whose largest per-leg move is least: a gait is its offsets' differences, so
+    every leg's phase may move by the same amount. Bound → pronk then moves the front pair a quarter cycle one
+    way and the hind pair a quarter the other, where the shortest way alone moves the hind pair half a cycle
+    and leaves the front; trot ↔ pace ↔ bound likewise. The shift stays with the world (`shift`) until its
+    next change or reset.
     """
 
     def __init__(
@@ -177,6 +199,7 @@ class GaitBlend:
         lead: np.ndarray | None = None,
         start_fade: bool = False,
         stride: np.ndarray | None = None,
+        align: bool = False,
     ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
@@ -191,7 +214,11 @@ class GaitBlend:
         """how long a change takes, in gait cycles"""
         self.start_fade = start_fade
         """a reset starts from standing and fades the lift in over `cycles`"""
+        self.align = align
+        """a change shifts the new gait's offsets by the common amount that moves the legs least"""
         self.target = gait_idx.copy()
+        self.shift = np.zeros(len(gait_idx), np.float32)
+        """(N,) the common shift [cycles] of each world's offsets from its gait's (0 without `align`)"""
         self.offsets = self.table_offsets[gait_idx].copy()
         self.duty = self.table_duty[gait_idx].copy()
         self.gain = self.table_gain[gait_idx].copy()
@@ -238,8 +265,14 @@ class GaitBlend:
                 self.stride[new],
             )
             self._from_weights[new] = self.weights[new]
+            moving = new[~self._snap[new]]
+            if self.align and moving.size:
+                self.shift[moving] = least_move_shift(
+                    self.offsets[moving], self.table_offsets[self.target[moving]]
+                )
             # a world that reset has no "from": it starts on its gait
             snap = new[self._snap[new]]
+            self.shift[snap] = 0.0
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
             fl[snap], fs[snap] = self.table_lead[g], self.table_stride[g]
@@ -249,7 +282,8 @@ class GaitBlend:
             self.progress[new] = np.where(self._snap[new], 0.0 if self.start_fade else 1.0, 0.0)
             self._snap[new] = False
         g = self.target
-        to_off, to_duty, to_gain = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
+        to_off = self.table_offsets[g] + self.shift[:, None]
+        to_duty, to_gain = self.table_duty[g], self.table_gain[g]
         # a swingless gait has no duty of its own: blend the duty only between gaits that swing
         to_duty = np.where(to_gain > 0, to_duty, fd)
         from_duty = np.where(fg > 0, fd, to_duty)

@@ -52,6 +52,7 @@ def _or_none(x: np.ndarray, keep: np.ndarray) -> list[float | None]:
 def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
     """The contract of a policy trained in `env` (a core.env.VelocityEnv)."""
     from ..core.commands import COMMANDS
+    from ..core.gaits import ALIGN_STEPS
 
     cfg, robot, m = env.cfg, env.robot, env.sim.model
     jids = [int(m.actuator_trnid[i, 0]) for i in range(m.nu)]
@@ -137,7 +138,16 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "
             f"to the new gait's over {cfg.action.gait_change_cycles:g} cycle of the clock (smoothstep of the "
             "cycles since the change), the duty, the phase lead and the stride gain likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
-            "the gait applies at once (with start_fade, its feedforward then fades in: see SCHEMA.md)",
+            "the gait applies at once (with start_fade, its feedforward then fades in: see SCHEMA.md)"
+            + (
+                "; aligned (transition_align): the new gait's offsets are first all shifted by the one c in "
+                f"{{k/{ALIGN_STEPS} - 1/2}} whose largest per-leg move is least (ties: the least mean square "
+                "move, then the smallest |c|), and phase[leg] = (clock + offsets[g][leg] + c) mod 1 until the "
+                "next change or reset"
+                if cfg.action.gait_change_align
+                else ""
+            ),
+            "transition_align": bool(cfg.action.gait_change_align),
             "mapping": {
                 "leg_of_joint": list(robot.leg_of_joint),
                 "joint_dirs": _floats(robot.joint_dirs),

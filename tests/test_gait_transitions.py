@@ -11,13 +11,13 @@ from leglab.core.env import VelocityEnv
 NAMES = gaits.GAIT_NAMES
 
 
-def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int = 256):
+def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int = 256, align: bool = False):
     """The largest per-step change of any leg's lift (as a fraction of the amplitude) while walking `a`,
     across the change to `b`, and while walking `b`."""
     offsets, duty = gaits.gait_tables(NAMES)
     clock = np.random.default_rng(0).random(n).astype(np.float32)
     gait = np.full(n, NAMES.index(a))
-    blend = gaits.GaitBlend(offsets, duty, gait, cycles)
+    blend = gaits.GaitBlend(offsets, duty, gait, cycles, align=align)
     lifts = []
     for t in range(200):
         if t == 75:
@@ -32,12 +32,13 @@ def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int
     return d[:70].max(), d[74:130].max(), d[140:].max()
 
 
+@pytest.mark.parametrize("align", [False, True])
 @pytest.mark.parametrize("a", NAMES)
-def test_no_leg_jumps_across_any_gait_change(a):
+def test_no_leg_jumps_across_any_gait_change(a, align):
     for b in NAMES:
         if b == a:
             continue
-        before, across, after = _largest_steps(a, b, cycles=ActionCfg().gait_change_cycles)
+        before, across, after = _largest_steps(a, b, cycles=ActionCfg().gait_change_cycles, align=align)
         # one cycle: 1.13 × at worst (step → pace); half a cycle (`gait_change_cycles` 0.5): 1.25 ×
         assert across <= 1.2 * max(before, after), (a, b, before, across, after)
         # the same change made at once would jump a leg from stance to full lift
@@ -94,11 +95,15 @@ def test_the_env_blends_a_page_s_gait_change_and_arrives_at_the_new_gait(new):
         steps.append(np.abs(env.a_ff - prev)[kept].max(initial=0.0))
     assert max(steps[50:80]) <= 1.2 * max(steps[:50])
     g = NAMES.index(new)
-    assert np.allclose(env.blend.offsets, env.gait_offsets[g], atol=1e-5)
+    # the new gait's offsets, all shifted by the one amount the aligned change chose (a gait is their differences)
+    shift = env.blend.shift[:, None]
+    # trot → pace moves each leg a quarter cycle, not two legs half a cycle; trot → step each an eighth
+    assert np.median(np.abs(shift)) == pytest.approx({"pace": 0.25, "step": 0.125}[new])
+    arrived = np.mod(env.blend.offsets - env.gait_offsets[g] - shift + 0.5, 1.0) - 0.5
+    assert np.abs(arrived).max() < 1e-5
     assert np.allclose(env.blend.lead, env.cfg.action.lead_for(new))
-    assert np.array_equal(
-        env.desired_contacts, gaits.leg_phases(env.clock, env.gait_offsets[[g] * n]) < env.gait_duty[g]
-    )
+    want = gaits.leg_phases(env.clock, np.mod(env.gait_offsets[[g] * n] + shift, 1.0)) < env.gait_duty[g]
+    assert np.array_equal(env.desired_contacts, want)
 
 
 def test_a_reset_takes_its_gait_at_once_and_training_changes_gaits_within_episodes():
@@ -346,3 +351,51 @@ def test_a_gait_stride_for_no_gait_or_out_of_range_is_a_one_line_error(strides, 
     cfg.action.gait_strides = strides
     with pytest.raises(ValueError, match=message):
         cfg.validate()
+
+
+def _phase_moves(a: str, b: str, align: bool, per_step: float = 0.04) -> tuple[np.ndarray, np.ndarray]:
+    """Each leg's total offset move over a change from `a` to `b` [cycles], and the offsets after it."""
+    offsets, duty = gaits.gait_tables(NAMES)
+    blend = gaits.GaitBlend(offsets, duty, np.array([NAMES.index(a)]), 1.0, align=align)
+    start, moved = blend.offsets.copy(), np.zeros(offsets.shape[1])
+    for _ in range(40):
+        prev = blend.offsets.copy()
+        blend.update(np.array([NAMES.index(b)]))
+        moved += np.mod(blend.offsets[0] - prev[0] + 0.5, 1.0) - 0.5
+        blend.advance(np.array([per_step], np.float32))
+    assert np.abs(np.mod(start[0] + moved - blend.offsets[0] + 0.5, 1.0) - 0.5).max() < 1e-5
+    return moved, blend.offsets[0]
+
+
+def test_an_aligned_change_moves_every_leg_least_and_arrives_at_the_new_gait():
+    offsets, _ = gaits.gait_tables(NAMES)
+    moving = [g for g in NAMES if g != "stand"]
+    for a in moving:
+        for b in moving:
+            if a == b:
+                continue
+            plain, _ = _phase_moves(a, b, align=False)
+            aligned, end = _phase_moves(a, b, align=True)
+            assert np.abs(aligned).max() <= np.abs(plain).max() + 1e-6, (a, b)
+            # the new gait is its offsets' differences: every leg at the same distance from its table offset
+            off = np.mod(end - offsets[NAMES.index(b)] + 0.5, 1.0) - 0.5
+            assert np.ptp(off) < 1e-5, (a, b, end)
+    # bound → pronk: each pair a quarter cycle opposite ways, not the hind pair half a cycle alone
+    plain, _ = _phase_moves("bound", "pronk", align=False)
+    aligned, _ = _phase_moves("bound", "pronk", align=True)
+    assert np.abs(plain).max() == pytest.approx(0.5) and np.abs(aligned) == pytest.approx(np.full(4, 0.25))
+
+
+def test_a_reset_drops_the_aligned_shift_and_old_runs_change_gaits_as_they_trained():
+    offsets, duty = gaits.gait_tables(NAMES)
+    bound, pronk = NAMES.index("bound"), NAMES.index("pronk")
+    blend = gaits.GaitBlend(offsets, duty, np.array([bound, bound]), 1.0, align=True)
+    blend.update(np.array([pronk, pronk]))
+    assert np.abs(blend.shift) == pytest.approx([0.25, 0.25])
+    blend.snap(np.array([1]))
+    blend.update(np.array([pronk, bound]))
+    assert blend.shift[1] == 0.0 and np.allclose(blend.offsets[1], offsets[bound])
+    saved = EnvCfg(num_envs=2).to_dict()
+    del saved["action"]["gait_change_align"]  # a run saved before aligned changes
+    assert EnvCfg.from_dict(saved).action.gait_change_align is False
+    assert EnvCfg().action.gait_change_align is True
