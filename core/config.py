@@ -48,17 +48,20 @@ class CommandCfg:
     changes_from_steps: int = 8_000_000
     """a gait-conditioned run keeps each world's gait and command for its whole episode (drawn at a reset)
     until the run holds this many env steps; the gait changes and command resamples within episodes start
-    after. With them from the start, no multi-gait run here learned to walk; from 8 M on, they cost the
-    gaits' contact match, and later or fewer changes cost switch survival (reports/gaits/NOTES.md)"""
-    gait_changes_from_steps: int | None = None
+    after (the gait changes from `gait_changes_from_steps`). With them from the start, no multi-gait run here
+    learned to walk (reports/gaits/NOTES.md)"""
+    gait_changes_from_steps: int | None = 17_000_000
     """when gait changes within episodes start [env steps], if later than the command resamples'
-    `changes_from_steps`; None starts both together"""
+    `changes_from_steps`; None starts both together. Five-gait runs of 20 M env steps kept their gaits'
+    contact match best with changes in their last 3 M (with them from 8 M: trot's fell to 0.60-0.78), and
+    the shared MLP then survived every change (reports/gaits/NOTES.md)"""
     gait_change_s: tuple[float, float] = (2.0, 8.0)
     """range of the time between a world's gait changes within an episode [s] (gait-conditioned runs only);
     a change moves the legs to the new gait over `ActionCfg.gait_change_cycles` (core.gaits.GaitBlend)"""
-    gait_change_share: float = 1.0
+    gait_change_share: float = 0.5
     """fraction of episodes whose gait changes within them (drawn per world at each reset); the rest keep
-    the gait they drew for the whole episode (gait-conditioned runs only)"""
+    the gait they drew for the whole episode (gait-conditioned runs only), so each gait is still learnt
+    steady while the changes are"""
     gait_draw_weights: dict[str, float] = field(default_factory=dict)
     """relative odds of drawing each of `gaits` (a gait left out weighs 1); empty draws them evenly. A gait
     the policy learns slowly can be drawn more often (gait-conditioned runs only)"""
@@ -312,7 +315,9 @@ class EnvCfg:
     @staticmethod
     def from_dict(d: dict) -> EnvCfg:
         d = dict(d)
-        cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.pop("commands").items()})
+        # a run saved before late gait changes changed gaits with its command resamples, in every episode
+        saved = {"gait_changes_from_steps": None, "gait_change_share": 1.0} | d.pop("commands")
+        cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()})
         # a run saved before per-gait periods played every gait at `period`; one saved before strides and
         # phase leads had neither, one saved before per-gait strides had one gain for every gait, and one
         # saved before aligned changes moved each leg the shortest way alone

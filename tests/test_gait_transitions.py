@@ -191,6 +191,7 @@ def test_a_gait_conditioned_run_changes_gaits_within_episodes_only_after_its_fir
     cfg.commands.resample_s = 0.1
     ppo = PPOCfg(num_steps_per_env=8)
     cfg.commands.changes_from_steps = 2 * 8 * 8  # after two iterations
+    cfg.commands.gait_changes_from_steps = None  # the gaits change from then too
     trainer = Trainer(cfg, ppo, tmp_path / "run", quiet=True)
     env = trainer.env
     assert not env.command.within_episodes
@@ -399,3 +400,8 @@ def test_a_reset_drops_the_aligned_shift_and_old_runs_change_gaits_as_they_train
     del saved["action"]["gait_change_align"]  # a run saved before aligned changes
     assert EnvCfg.from_dict(saved).action.gait_change_align is False
     assert EnvCfg().action.gait_change_align is True
+    # and one saved before late gait changes changed gaits with its resamples, in every episode
+    del saved["commands"]["gait_changes_from_steps"], saved["commands"]["gait_change_share"]
+    old = EnvCfg.from_dict(saved).commands
+    assert old.gait_changes_from_steps is None and old.gait_change_share == 1.0
+    assert EnvCfg().commands.gait_changes_from_steps == 17_000_000

@@ -51,8 +51,14 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     assert set(s["gait_conditioned"]) == {"trot", "pace"}
     assert all({"survival", "contact_match", "vx_error"} <= set(v) for v in s["gait_conditioned"].values())
     assert 0.0 <= s["switch_survival"] <= 1.0  # the same policy, its gait changed every 2 s (issue 18)
-    cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]["gaits"]
-    assert cond == ["trot", "pace"]
+    cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]
+    assert cond["gaits"] == ["trot", "pace"]
+    # its changes within episodes start where the defaults put them in a 20 M run (8 M, 17 M), scaled
+    budget = 2 * 24 * 16
+    assert (cond["changes_from_steps"], cond["gait_changes_from_steps"]) == (
+        round(0.4 * budget),
+        round(0.85 * budget),
+    )
     readme = (out / "README.md").read_text()
     assert "## INL vs IML on the gait target" in readme
     assert "![learning curves](learning_curves.png)" in readme and "leglab report gaits --quick" in readme

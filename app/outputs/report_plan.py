@@ -16,6 +16,9 @@ ROLLOUT = PPOCfg().num_steps_per_env
 
 GAITS = tuple(g for g in GAIT_NAMES if g != "stand")
 """the quadruped gait set of seed 000 (stand is not a gait to learn)"""
+CONDITIONED_SCHEDULE = (0.4, 0.85)
+"""the gait-conditioned run's command resamples and its gait changes within episodes start at these
+fractions of its budget: `CommandCfg`'s 8 M and 17 M, which its defaults set for a 20 M run"""
 SWITCH_EVERY_S = 2.0
 """the gait-conditioned policy's switching check changes every world's gait this often [s]"""
 PERIODS = (0.5, 0.88, 1.26, 1.4)
