@@ -112,6 +112,7 @@ class VelocityEnv(VecEnv):
             start_fade=self.start_fade,
             stride=self.gait_stride,
             align=self.cfg.action.gait_change_align,
+            lift=self.gait_lift,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
@@ -227,7 +228,7 @@ class VelocityEnv(VecEnv):
         self.duty = b.duty
         self.desired_contacts = b.desired_contact(self.phase)
         a = self.cfg.action
-        amp = a.amplitude * self.command.amplitude_scale * b.gain * self.gait_lift[self.command.gait_idx]
+        amp = a.amplitude * self.command.amplitude_scale * b.gain * b.lift
         # the reference runs ahead of the schedule it is judged by, so PD-driven feet meet it on time
         if np.all(
             b.lead == np.float32(a.phase_lead)

@@ -179,8 +179,9 @@ class GaitBlend:
     Standing has no swing: entering it fades the lift out (gain 1 → 0) at the old duty, leaving it fades in.
     A world that resets takes its gait at once (`snap`); with `start_fade` its lift then fades in from
     standing, as leaving stand does, with the offsets, duty and weights already its gait's. A per-gait
-    feedforward lead (`lead`, cycles) and stride gain (`stride`) move with the duty, so a change between
-    gaits that lead or stride by different amounts does not jump the feedforward.
+    feedforward lead (`lead`, cycles), stride gain (`stride`) and lift (`lift`, the gait's `Gait.lift`) move
+    with the duty, so a change between gaits that lead, stride or lift by different amounts does not jump
+    the feedforward.
 
     With `align`, a change first shifts the new gait's offsets all by one amount (`ALIGN_STEPS` candidates
     round the cycle), the one whose largest per-leg move is least: a gait is its offsets' differences, so
@@ -200,6 +201,7 @@ class GaitBlend:
         start_fade: bool = False,
         stride: np.ndarray | None = None,
         align: bool = False,
+        lift: np.ndarray | None = None,
     ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
@@ -208,6 +210,8 @@ class GaitBlend:
         """(G,) how far each gait's feedforward runs ahead of its schedule [cycles]"""
         self.table_stride = np.ones(len(duty), np.float32) if stride is None else stride.astype(np.float32)
         """(G,) each gait's stride gain (`ActionCfg.stride_for`)"""
+        self.table_lift = np.ones(len(duty), np.float32) if lift is None else lift.astype(np.float32)
+        """(G,) each gait's lift relative to the nominal amplitude (`gait_lifts`)"""
         self.table_gain = (duty < 1.0).astype(np.float32)
         """(G,) 0 for a gait without swing (stand)"""
         self.cycles = cycles
@@ -226,6 +230,8 @@ class GaitBlend:
         """(N,) each world's feedforward lead [cycles]"""
         self.stride = self.table_stride[gait_idx].copy()
         """(N,) each world's stride gain, moving with the duty as the lead does"""
+        self.lift = self.table_lift[gait_idx].copy()
+        """(N,) each world's lift relative to the nominal amplitude, moving likewise"""
         self.table_onehot = np.eye(len(duty), dtype=np.float32)
         """(G, G) each gait's one-hot"""
         self.weights = self.table_onehot[gait_idx]
@@ -237,6 +243,7 @@ class GaitBlend:
             self.gain.copy(),
             self.lead.copy(),
             self.stride.copy(),
+            self.lift.copy(),
         )
         self._from_weights = self.weights.copy()
         self.progress = np.ones(len(gait_idx), np.float32)
@@ -254,15 +261,16 @@ class GaitBlend:
     def update(self, gait_idx: np.ndarray) -> None:
         """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
         new = np.flatnonzero((gait_idx != self.target) | self._snap)
-        fo, fd, fg, fl, fs = self._from
+        fo, fd, fg, fl, fs, fh = self._from
         if new.size:
             self.target[new] = gait_idx[new]
-            fo[new], fd[new], fg[new], fl[new], fs[new] = (
+            fo[new], fd[new], fg[new], fl[new], fs[new], fh[new] = (
                 self.offsets[new],
                 self.duty[new],
                 self.gain[new],
                 self.lead[new],
                 self.stride[new],
+                self.lift[new],
             )
             self._from_weights[new] = self.weights[new]
             moving = new[~self._snap[new]]
@@ -275,7 +283,7 @@ class GaitBlend:
             self.shift[snap] = 0.0
             g = self.target[snap]
             fo[snap], fd[snap], fg[snap] = self.table_offsets[g], self.table_duty[g], self.table_gain[g]
-            fl[snap], fs[snap] = self.table_lead[g], self.table_stride[g]
+            fl[snap], fs[snap], fh[snap] = self.table_lead[g], self.table_stride[g], self.table_lift[g]
             self._from_weights[snap] = self.table_onehot[g]
             if self.start_fade:  # the reset world fades in from a gain of 0, as a change out of stand does
                 fg[snap] = 0.0
@@ -294,6 +302,7 @@ class GaitBlend:
         self.gain = (fg + (to_gain - fg) * s).astype(np.float32)
         self.lead = (fl + (self.table_lead[g] - fl) * s).astype(np.float32)
         self.stride = (fs + (self.table_stride[g] - fs) * s).astype(np.float32)
+        self.lift = (fh + (self.table_lift[g] - fh) * s).astype(np.float32)
         to_w = self.table_onehot[g]
         self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
 

@@ -118,6 +118,7 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "default": cfg.gait,
             "trained": list(cfg.commands.gaits) or [cfg.gait],
             "amplitude": float(cfg.action.amplitude),
+            "lifts": _floats(env.gait_lift),
             "swing_lead": float(cfg.action.swing_lead),
             "phase_lead": float(cfg.action.phase_lead),
             "phase_leads": _floats(env.gait_lead),
@@ -137,7 +138,7 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
             "phase[leg] = (clock + offsets[gait][leg]) mod 1; stance while phase < duty[gait]",
             "transition": "when the gait changes mid-episode, each leg's offset moves the shortest way round "
             f"to the new gait's over {cfg.action.gait_change_cycles:g} cycle of the clock (smoothstep of the "
-            "cycles since the change), the duty, the phase lead and the stride gain likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
+            "cycles since the change), the duty, the phase lead, the stride gain and the lift likewise; into or out of a gait with duty 1 the lift fades out or in instead; at a reset "
             "the gait applies at once (with start_fade, its feedforward then fades in: see SCHEMA.md)"
             + (
                 "; aligned (transition_align): the new gait's offsets are first all shifted by the one c in "

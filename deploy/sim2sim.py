@@ -108,7 +108,13 @@ class Controller:
         start = self.duty - lead if self.duty < 1.0 else 1.0
         s = np.clip((ph - start) / max(1.0 - start, 1e-6), 0.0, 1.0)
         lift = np.where(ph >= start, np.sqrt(np.sin(np.pi * s)), 0.0)
-        lift *= self.meta["gaits"]["amplitude"] * self.command["amplitude_scale"]
+        g = self.meta["gaits"]
+        # per-gait lifts, in `names` order; a contract from before them lifts every gait the same
+        lift *= (
+            g["amplitude"]
+            * g.get("lifts", [1.0] * len(self.gait_names))[self.gait]
+            * self.command["amplitude_scale"]
+        )
         return (lift[self.leg_of_joint] * self.joint_dirs + self.stride()) * self.gain
 
     def stride(self) -> np.ndarray:

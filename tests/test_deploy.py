@@ -176,6 +176,7 @@ def test_a_file_without_a_contract_and_a_changed_model(run, tmp_path, capsys):
         ("quadruped", "step", {"gaits": ("step", "trot")}),
         # gait-conditioned pace: a stride gain of its own (ActionCfg.gait_strides)
         ("quadruped", "pace", {"gaits": ("trot", "pace")}),
+        ("biped", "march", {}),  # a gait that lifts 1.6 × the nominal amplitude (Gait.lift)
     ],
 )
 def test_the_loop_observes_and_acts_as_the_env_does(toy, tmp_path, robot, gait, action):

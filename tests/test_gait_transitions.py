@@ -405,3 +405,28 @@ def test_a_reset_drops_the_aligned_shift_and_old_runs_change_gaits_as_they_train
     old = EnvCfg.from_dict(saved).commands
     assert old.gait_changes_from_steps is None and old.gait_change_share == 1.0
     assert EnvCfg().commands.gait_changes_from_steps == 17_000_000
+
+
+def test_a_biped_s_lift_moves_with_the_blend_from_a_low_walk_to_a_march():
+    names = tuple(gaits.GAIT_TABLES[2])
+    offsets, duty = gaits.gait_tables(names, 2)
+    lifts = gaits.gait_lifts(names, 2)
+    a, b = names.index("level_walk"), names.index("march")
+    assert lifts[b] / lifts[a] > 2.5  # 1.6 against 0.6
+    n, per_step = 256, 0.01
+    clock = np.random.default_rng(0).random(n).astype(np.float32)
+    blend = gaits.GaitBlend(offsets, duty, np.full(n, a), 1.0, lift=lifts)
+    blended, at_once = [], []
+    for t in range(400):
+        gait = np.full(n, b if t >= 50 else a)
+        blend.update(gait)
+        shape = gaits.swing_lift(gaits.leg_phases(clock, blend.offsets), blend.duty) * blend.gain[:, None]
+        blended.append(shape * blend.lift[:, None])
+        at_once.append(shape * lifts[gait][:, None])  # the commanded gait's lift, as before the blend had it
+        clock = np.mod(clock + per_step, 1.0)
+        blend.advance(np.full(n, per_step, np.float32))
+    steps = np.abs(np.diff(np.array(blended), axis=0)).max(axis=(1, 2))
+    jumps = np.abs(np.diff(np.array(at_once), axis=0)).max(axis=(1, 2))
+    assert steps[49:160].max() <= 1.2 * steps[200:].max()  # no larger than the march's own steps
+    assert jumps[49] > 1.5 * steps[200:].max()
+    assert blend.lift == pytest.approx(np.full(n, lifts[b]))
