@@ -162,8 +162,8 @@ class VelocityCommand:
         c, r, k = self.cfg, self.rng, ids.size
         if not c.gaits or k == 0:
             return
-        if c.gait_draw_weights:
-            odds = np.array([c.gait_draw_weights.get(g, 1.0) for g in c.gaits])
+        if weights := c.draw_weights():
+            odds = np.array([weights.get(g, 1.0) for g in c.gaits])
             drawn = r.choice(len(c.gaits), size=k, p=odds / odds.sum())
         else:  # r.integers, as before the odds existed, so that even draws stay the same
             drawn = r.integers(len(c.gaits), size=k)

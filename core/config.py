@@ -62,13 +62,27 @@ class CommandCfg:
     """fraction of episodes whose gait changes within them (drawn per world at each reset); the rest keep
     the gait they drew for the whole episode (gait-conditioned runs only), so each gait is still learnt
     steady while the changes are"""
-    gait_draw_weights: dict[str, float] = field(default_factory=dict)
+    gait_draw_weights: dict[str, float] | None = None
     """relative odds of drawing each of `gaits` (a gait left out weighs 1); empty draws them evenly. A gait
-    the policy learns slowly can be drawn more often (gait-conditioned runs only)"""
+    the policy learns slowly can be drawn more often (gait-conditioned runs only). None: `CONDITIONED_DRAWS`
+    for the gaits drawn (pronk twice as often: a five-gait policy fell 0.4-0.5 s into bound → pronk, and
+    drawn twice it survived steady pronk 0.98 against 0.92, reports/gaits/NOTES.md)"""
+
+    def draw_weights(self) -> dict[str, float]:
+        """The odds the gaits are drawn by (`gait_draw_weights`, its None resolved)."""
+        if self.gait_draw_weights is not None:
+            return dict(self.gait_draw_weights)
+        return {g: w for g, w in CONDITIONED_DRAWS.items() if g in self.gaits}
 
 
-CONDITIONED_STRIDES: dict[str, float] = {"pace": 2.0, "pronk": 1.5}
+CONDITIONED_DRAWS: dict[str, float] = {"pronk": 2.0}
+"""the draw odds a gait-conditioned run gives these gaits when `CommandCfg.gait_draw_weights` is None"""
+
+
+CONDITIONED_STRIDES: dict[str, float] = {"pace": 2.5, "pronk": 1.5}
 """the stride gains a gait-conditioned run gives these gaits when `ActionCfg.gait_strides` is None"""
+STRIDES_SAVED_AS_NONE: dict[str, float] = {"pace": 2.0, "pronk": 1.5}
+"""what a gait-conditioned run saved with `gait_strides` None trained with (config.json now holds the table)"""
 
 
 @dataclass
@@ -93,8 +107,8 @@ class ActionCfg:
     gait_strides: dict[str, float] | None = None
     """per-gait overrides of `stride`. None: `CONDITIONED_STRIDES` for gait-conditioned runs
     (`CommandCfg.gaits`), none for one-gait runs. A five-gait policy's pace and pronk walked at 0.2 m/s of
-    a 0.5 m/s command at gain 1; the same policy, evaluated at 2, walked pace at 0.38 m/s
-    (reports/gaits/NOTES.md)"""
+    a 0.5 m/s command at gain 1; the same policy, evaluated at 2, walked pace at 0.38 m/s. Trained at 2,
+    pace walked at 0.29-0.35 m/s; at 2.5, 0.37-0.41 (reports/gaits/NOTES.md)"""
     phase_lead: float = 0.1
     """the feedforward (lift and stride) runs this many cycles ahead of the contact schedule, covering the
     PD lag: lift-off and touchdown both move earlier (unlike `swing_lead`, which only starts the lift early;
@@ -290,7 +304,7 @@ class EnvCfg:
         c = self.commands
         odd = {
             g: w
-            for g, w in c.gait_draw_weights.items()
+            for g, w in (c.gait_draw_weights or {}).items()
             if g not in c.gaits or not (w > 0 and math.isfinite(w))
         }
         if odd:
@@ -310,13 +324,24 @@ class EnvCfg:
             raise ValueError(f"num_envs must be positive, got {self.num_envs}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The config as a run saves it, with the tables whose None depends on the gait set written out, so
+        that a later change of those defaults does not change what a saved run loads as."""
+        d = asdict(self)
+        conditioned = bool(self.commands.gaits)
+        if self.action.gait_strides is None:
+            table = CONDITIONED_STRIDES if conditioned else {}
+            d["action"]["gait_strides"] = {g: k for g, k in table.items() if g in self.commands.gaits}
+        d["commands"]["gait_draw_weights"] = self.commands.draw_weights()
+        return d
 
     @staticmethod
     def from_dict(d: dict) -> EnvCfg:
         d = dict(d)
         # a run saved before late gait changes changed gaits with its command resamples, in every episode
-        saved = {"gait_changes_from_steps": None, "gait_change_share": 1.0} | d.pop("commands")
+        # and drew its gaits evenly
+        saved = {"gait_changes_from_steps": None, "gait_change_share": 1.0, "gait_draw_weights": {}} | d.pop(
+            "commands"
+        )
         cmd = CommandCfg(**{k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()})
         # a run saved before per-gait periods played every gait at `period`; one saved before strides and
         # phase leads had neither, one saved before per-gait strides had one gain for every gait, and one
@@ -334,6 +359,8 @@ class EnvCfg:
                 | d.pop("action")
             )
         )
+        if act.gait_strides is None and cmd.gaits:  # saved while None left the table to the defaults
+            act.gait_strides = dict(STRIDES_SAVED_AS_NONE)
         rew = d.pop("rewards")
         # a run saved before reward params had its kernels' constants as fields
         old = {  # old field → (its parameter's name, the terms that read it)

@@ -319,8 +319,9 @@ def test_a_gait_conditioned_pace_strides_further_and_the_gain_moves_with_the_ble
         steps.append(np.abs(env.a_ff - prev)[kept].max(initial=0.0))
         reach.append(np.abs(env.stride_feet[..., 0]).max())  # the longest fore-aft foot offset [m]
     assert np.allclose(env.blend.stride, CONDITIONED_STRIDES["pace"])
-    # the same command strides twice as far under pace (half a stride either way of the foot's rest)
-    assert max(reach[-25:]) == pytest.approx(2.0 * max(reach[75:100]), rel=0.05)
+    # the same command strides 2.5 times as far under pace (half a stride either way of the foot's rest)
+    gain = CONDITIONED_STRIDES["pace"]
+    assert max(reach[-25:]) == pytest.approx(gain * max(reach[75:100]), rel=0.05)
     assert max(steps[100:140]) <= 1.2 * max(max(steps[50:100]), max(steps[150:]))
 
 
@@ -337,6 +338,31 @@ def test_one_gait_runs_keep_one_stride_unless_told_and_old_runs_load_as_they_tra
     del saved["action"]["gait_strides"]  # a run saved before per-gait strides had one gain for all
     old = EnvCfg.from_dict(saved)
     assert old.action.gait_strides == {} and old.action.stride_for("pace", conditioned=True) == 1.0
+    # a run now saves the table its None stood for, and one saved with None loads the table it trained with
+    saved = multi.to_dict()
+    assert saved["action"]["gait_strides"] == {"pace": CONDITIONED_STRIDES["pace"]}
+    assert EnvCfg.from_dict(saved).action.stride_for("pace", conditioned=True) == CONDITIONED_STRIDES["pace"]
+    saved["action"]["gait_strides"] = None
+    assert EnvCfg.from_dict(saved).action.stride_for("pace", conditioned=True) == 2.0
+    one_saved = EnvCfg(num_envs=2, gait="pace").to_dict()
+    assert one_saved["action"]["gait_strides"] == {}
+
+
+def test_a_five_gait_run_draws_pronk_twice_as_often_and_saves_the_odds_it_drew_by():
+    cfg = EnvCfg(num_envs=4000, gait="trot")
+    cfg.commands.gaits = ("step", "trot", "pace", "bound", "pronk")
+    env = VelocityEnv(cfg)
+    share = np.bincount(env.command.gait_idx, minlength=len(env.gait_names)) / 4000
+    pronk, trot = env.gait_names.index("pronk"), env.gait_names.index("trot")
+    assert share[pronk] == pytest.approx(2 / 6, abs=0.03) and share[trot] == pytest.approx(1 / 6, abs=0.03)
+    assert cfg.to_dict()["commands"]["gait_draw_weights"] == {"pronk": 2.0}
+    # a set without pronk draws evenly, and a run saved before the odds drew evenly too
+    two = EnvCfg(num_envs=2)
+    two.commands.gaits = ("trot", "pace")
+    assert two.commands.draw_weights() == {}
+    saved = cfg.to_dict()
+    del saved["commands"]["gait_draw_weights"]
+    assert EnvCfg.from_dict(saved).commands.draw_weights() == {}
 
 
 @pytest.mark.parametrize(
