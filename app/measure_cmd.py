@@ -27,7 +27,8 @@ class Eval:
     num_envs: int = 64
     gait_switch_every: float | None = None
     """also run the same worlds changing gait this often [s], through the run's gaits, and report
-    switch_survival (and switch_vx_error, switch_contact_match) beside the usual keys"""
+    switch_survival (and switch_vx_error, switch_contact_match, and switch_falls: how many worlds fell in
+    each change, e.g. {"bound → pronk": 3}) beside the usual keys"""
     checkpoint: Path | None = None
     """one of the run's checkpoints (e.g. RUN/model_600.pt) instead of its latest: where a curve was"""
     json: bool = False
@@ -61,6 +62,7 @@ class Eval:
             )  # fmt: skip
             res |= {f"switch_{k}": sw[k] for k in ("survival", "vx_error", "contact_match")}
             res |= {k: sw[k] for k in ("switch_every_s", "switch_gaits")}
+            res["switch_falls"] = sw["falls_by_change"]
             keys += ["switch_survival", "switch_vx_error", "switch_contact_match"]
         if self.json:
             print(json.dumps(res))

@@ -90,7 +90,8 @@ def evaluate(
 
     `switch_every` [s] changes every world's gait that often, cycling through the gaits the run trained
     (every gait with a swing, for a one-gait run), from the commanded one on; the run lasts at least one
-    change into each and back to the first.
+    change into each and back to the first. `falls_by_change` then counts each fallen world once, under the
+    change it fell in ("bound → pronk"; the first gait's name alone before the first change).
     """
     cycle: list[str] = []
     if switch_every is not None:
@@ -112,12 +113,17 @@ def evaluate(
     start = env.sim.qpos[:, :2].copy()
     ground0 = grid.height_at(start) if grid is not None else np.zeros(num_envs)
     walked, climbed = np.zeros(num_envs), np.zeros(num_envs)
+    falls_by_change: dict[str, int] = {}
     for t in range(steps):
         if every and t and t % every == 0:
             env.command.apply(np.arange(num_envs), "gait", cycle[(t // every) % len(cycle)])
         obs, rew, done, _ = env.step(policy(obs))
         policy.reset(done)
         # the env resets a fallen world before returning; its pre-reset state is in terminated
+        if cycle and (fell := int((alive & env.terminated).sum())):
+            k = t // every
+            key = f"{cycle[(k - 1) % len(cycle)]} → {cycle[k % len(cycle)]}" if k else cycle[0]
+            falls_by_change[key] = falls_by_change.get(key, 0) + fell
         alive &= ~env.terminated
         xy = env.sim.qpos[:, :2]
         walked[alive] = np.maximum(walked, np.linalg.norm(xy - start, axis=1))[alive]
@@ -159,7 +165,11 @@ def evaluate(
         "seconds": seconds,
         "num_envs": num_envs,
         "unstable_resets": int(env.unstable_count),
-    } | ({"switch_every_s": switch_every, "switch_gaits": cycle} if cycle else {})
+    } | (
+        {"switch_every_s": switch_every, "switch_gaits": cycle, "falls_by_change": falls_by_change}
+        if cycle
+        else {}
+    )
 
 
 def switch_cycle(run_dir: Path, first: str | None) -> list[str]:

@@ -196,6 +196,11 @@ def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny
     # a one-gait run goes through every gait with a swing, starting at its own
     assert res["switch_gaits"] == ["trot", "pace", "bound", "pronk", "step"] and res["switch_every_s"] == 0.5
     assert 0.0 <= res["switch_survival"] <= 1.0
+    # each fallen world counted once, under the change it fell in
+    assert sum(res["switch_falls"].values()) == round((1 - res["switch_survival"]) * 4)
+    cycle = res["switch_gaits"]
+    changes = {"trot"} | {f"{a} → {b}" for a, b in zip(cycle, cycle[1:] + cycle[:1], strict=True)}
+    assert set(res["switch_falls"]) <= changes
     bad = run("eval", "--run-dir", str(tiny_run), "--gait-switch-every", "0")
     assert bad.returncode == 2 and "--gait-switch-every must be positive" in bad.stderr
 

@@ -51,6 +51,7 @@ def test_quick_report_writes_every_file_with_the_documented_keys_and_resumes(tmp
     assert set(s["gait_conditioned"]) == {"trot", "pace"}
     assert all({"survival", "contact_match", "vx_error"} <= set(v) for v in s["gait_conditioned"].values())
     assert 0.0 <= s["switch_survival"] <= 1.0  # the same policy, its gait changed every 2 s (issue 18)
+    assert isinstance(s["switch_falls"], dict)  # which changes its falls came in
     cond = json.loads((runs / "inl_gaits_s0" / "config.json").read_text())["env"]["commands"]
     assert cond["gaits"] == ["trot", "pace"]
     # its changes within episodes start where the defaults put them in a 20 M run (8 M, 17 M), scaled

@@ -200,7 +200,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
     print("evaluating gaits, motion adaption and terrains", flush=True)
     policies = [s for s in specs if s.seed == 0]
     gaits, adaption, terrain, conditioned = {}, {}, {}, {}
-    switch_survival = None
+    switch_survival, switch_falls = None, None
     for s in policies:
         run_dir = runs_root / s.name
         cache = EvalCache(run_dir)
@@ -218,6 +218,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
                 ),
             )
             switch_survival = switching["survival"]
+            switch_falls = switching.get("falls_by_change")  # None in an evaluation cached before it
             continue
         cmd = target_command(s.gait)
 
@@ -262,6 +263,7 @@ def run_report(plan: ReportPlan, out: Path, runs_root: Path, command_line: str, 
         "adaption": adaption,
         "gait_conditioned": conditioned,
         "switch_survival": switch_survival,
+        "switch_falls": switch_falls,
         "switch_every_s": SWITCH_EVERY_S,
         "terrain": terrain,
         "terrains": {
