@@ -139,12 +139,16 @@ class ActionCfg:
         """The nominal period [s] of `gait`; the period command scales it."""
         return float(self.gait_periods.get(gait, self.period))
 
+    def strides(self, conditioned: bool = False) -> dict[str, float]:
+        """The per-gait stride gains (`gait_strides`, its None resolved); `conditioned`: in a gait-conditioned
+        run."""
+        if self.gait_strides is not None:
+            return dict(self.gait_strides)
+        return dict(CONDITIONED_STRIDES) if conditioned else {}
+
     def stride_for(self, gait: str, conditioned: bool = False) -> float:
         """The stride gain of `gait`; `conditioned`: in a gait-conditioned run (what None resolves by)."""
-        table = self.gait_strides
-        if table is None:
-            table = CONDITIONED_STRIDES if conditioned else {}
-        return float(table.get(gait, self.stride))
+        return float(self.strides(conditioned).get(gait, self.stride))
 
     def lead_for(self, gait: str) -> float:
         """How far `gait`'s feedforward runs ahead of its contact schedule [cycles]."""
@@ -327,10 +331,7 @@ class EnvCfg:
         """The config as a run saves it, with the tables whose None depends on the gait set written out, so
         that a later change of those defaults does not change what a saved run loads as."""
         d = asdict(self)
-        conditioned = bool(self.commands.gaits)
-        if self.action.gait_strides is None:
-            table = CONDITIONED_STRIDES if conditioned else {}
-            d["action"]["gait_strides"] = {g: k for g, k in table.items() if g in self.commands.gaits}
+        d["action"]["gait_strides"] = self.action.strides(bool(self.commands.gaits))
         d["commands"]["gait_draw_weights"] = self.commands.draw_weights()
         return d
 

@@ -160,7 +160,7 @@ ALIGN_STEPS = 96
 
 
 def least_move_shift(frm: np.ndarray, to: np.ndarray) -> np.ndarray:
-    """(N,) the shift c [cycles, in (−½, ½]] of the offsets `to` (N, legs) that makes the largest per-leg move
+    """(N,) the shift c [cycles, in [−½, ½)] of the offsets `to` (N, legs) that makes the largest per-leg move
     from `frm`, the shortest way round, least; among equals the least mean square move, then the smallest
     |c|, so a change that no shift improves keeps c = 0."""
     c = np.mod(np.arange(ALIGN_STEPS) / ALIGN_STEPS + 0.5, 1.0) - 0.5  # (K,) in [−½, ½)

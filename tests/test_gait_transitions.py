@@ -340,7 +340,11 @@ def test_one_gait_runs_keep_one_stride_unless_told_and_old_runs_load_as_they_tra
     assert old.action.gait_strides == {} and old.action.stride_for("pace", conditioned=True) == 1.0
     # a run now saves the table its None stood for, and one saved with None loads the table it trained with
     saved = multi.to_dict()
-    assert saved["action"]["gait_strides"] == {"pace": CONDITIONED_STRIDES["pace"]}
+    assert saved["action"]["gait_strides"] == CONDITIONED_STRIDES  # every gait's, as the env built it
+    reloaded = VelocityEnv(EnvCfg.from_dict(saved)).gait_stride
+    assert np.array_equal(
+        reloaded, VelocityEnv(multi).gait_stride
+    )  # pronk too, though trot + pace never draw it
     assert EnvCfg.from_dict(saved).action.stride_for("pace", conditioned=True) == CONDITIONED_STRIDES["pace"]
     saved["action"]["gait_strides"] = None
     assert EnvCfg.from_dict(saved).action.stride_for("pace", conditioned=True) == 2.0

@@ -61,13 +61,13 @@ def train_run(spec: RunSpec, plan: ReportPlan, run_dir: Path) -> int:
         return 0
     cfg = EnvCfg(gait=spec.gait, num_envs=plan.num_envs, seed=spec.seed)
     cfg.commands.gaits = spec.gaits
+    budget = spec.iterations * ROLLOUT * plan.num_envs
     if spec.gaits:  # the changes within episodes, at the defaults' places in this run's budget
-        budget = spec.iterations * ROLLOUT * plan.num_envs
         cfg.commands.changes_from_steps, cfg.commands.gait_changes_from_steps = (
             round(f * budget) for f in CONDITIONED_SCHEDULE
         )
     ppo = PPOCfg.for_task(cfg, save_interval=plan.save_interval)  # what `leglab train` trains on this task
-    curriculum = curriculum_for(spec.method, spec.iterations * ROLLOUT * plan.num_envs / BC_CURRICULUM_STEPS)
+    curriculum = curriculum_for(spec.method, budget / BC_CURRICULUM_STEPS)
     resume = bool(list_checkpoints(run_dir)) if run_dir.exists() else False
     trainer = Trainer(cfg, ppo, run_dir, resume=resume, quiet=True, method=spec.method, curriculum=curriculum)
     left = spec.iterations - trainer.runner.current_learning_iteration
