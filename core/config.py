@@ -127,6 +127,12 @@ class ActionCfg:
     """a gait change also shifts all of the new gait's offsets by the one amount that moves the legs least
     (core.gaits.least_move_shift): bound → pronk moves each pair a quarter cycle instead of the hind pair half
     a cycle. Runs saved before it load with it off, as they trained"""
+    gait_change_phase: float | None = 0.0
+    """a commanded gait change waits until the world's gait clock next passes this phase [cycles], so every
+    change starts at the same point of the cycle (None: at once, wherever the clock is). Measured on two
+    five-gait policies that never trained with it, a change every 2 s: survival 0.44 → 0.98 and 0.98 → 1.00
+    at 0.0; at 0.25, 0.5 and 0.75 the first fell 0.03, 0.55 and 0.00 (reports/gaits/NOTES.md). Runs saved
+    before it load None, as they trained"""
 
     start_fade: bool | None = None
     """after a reset, the feedforward (lift and stride) fades in from standing over `gait_change_cycles`
@@ -356,6 +362,7 @@ class EnvCfg:
                     "gait_phase_leads": {},
                     "gait_strides": {},
                     "gait_change_align": False,
+                    "gait_change_phase": None,
                 }
                 | d.pop("action")
             )

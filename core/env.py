@@ -113,6 +113,7 @@ class VelocityEnv(VecEnv):
             stride=self.gait_stride,
             align=self.cfg.action.gait_change_align,
             lift=self.gait_lift,
+            start_phase=self.cfg.action.gait_change_phase,
         )
         """each world's offsets and duty, moving to a new gait over `gait_change_cycles` when its gait changes"""
         self.u = np.zeros((n, nj), np.float32)
@@ -223,7 +224,7 @@ class VelocityEnv(VecEnv):
 
     def _compute_phase(self) -> None:
         b = self.blend
-        b.update(self.command.gait_idx)
+        b.update(self.command.gait_idx, self.clock)
         self.phase = gaits.leg_phases(self.clock, b.offsets)
         self.duty = b.duty
         self.desired_contacts = b.desired_contact(self.phase)

@@ -189,6 +189,10 @@ class GaitBlend:
     way and the hind pair a quarter the other, where the shortest way alone moves the hind pair half a cycle
     and leaves the front; trot ↔ pace ↔ bound likewise. The shift stays with the world (`shift`) until its
     next change or reset.
+
+    With `start_phase`, a commanded change waits until the world's gait clock next passes that phase [cycles]
+    (`update`'s `clock`), so every change starts at the same point of the cycle, wherever in it the command
+    came; a reset still takes its gait at once. The wait is under one cycle of the old gait.
     """
 
     def __init__(
@@ -202,6 +206,7 @@ class GaitBlend:
         stride: np.ndarray | None = None,
         align: bool = False,
         lift: np.ndarray | None = None,
+        start_phase: float | None = None,
     ):
         self.table_offsets = offsets.astype(np.float32)
         """(G, legs) every gait's offsets"""
@@ -220,6 +225,12 @@ class GaitBlend:
         """a reset starts from standing and fades the lift in over `cycles`"""
         self.align = align
         """a change shifts the new gait's offsets by the common amount that moves the legs least"""
+        self.start_phase = None if start_phase is None else float(start_phase) % 1.0
+        """the clock's phase [cycles] at which a commanded change starts (None: at once)"""
+        self._clock: np.ndarray | None = None
+        """the clock `update` saw last, to tell when it passed `start_phase`"""
+        self.waiting = np.zeros(len(gait_idx), bool)
+        """(N,) worlds whose commanded gait waits for the clock to pass `start_phase`"""
         self.target = gait_idx.copy()
         self.shift = np.zeros(len(gait_idx), np.float32)
         """(N,) the common shift [cycles] of each world's offsets from its gait's (0 without `align`)"""
@@ -258,9 +269,31 @@ class GaitBlend:
         """The clock moved by `cycles` (N,) of each world's gait cycle."""
         self.progress = np.minimum(self.progress + cycles / self.cycles, 1.0).astype(np.float32)
 
-    def update(self, gait_idx: np.ndarray) -> None:
-        """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`."""
-        new = np.flatnonzero((gait_idx != self.target) | self._snap)
+    def gait_clock(self, clock: np.ndarray) -> np.ndarray:
+        """(N,) the phase of each world's gait: its clock moved by its shift, i.e. the phase of every leg
+        whose offset in the gait's table is 0 (the first leg's, in every quadruped gait)."""
+        return np.mod(clock + self.shift, 1.0).astype(np.float32)
+
+    def passed_start(self, clock: np.ndarray | None) -> np.ndarray:
+        """(N,) worlds whose clock passed `start_phase` since the last `update` (all of them without a
+        start phase, none before the first clock is seen)."""
+        n = len(self.target)
+        if self.start_phase is None:
+            return np.ones(n, bool)
+        if clock is None or self._clock is None:
+            return np.zeros(n, bool)
+        c0, c1, p = self._clock, clock, self.start_phase
+        # the half-open interval (c0, c1] of the cycle, the way round it the clock went
+        return np.where(c1 >= c0, (c0 < p) & (p <= c1), (p > c0) | (p <= c1))
+
+    def update(self, gait_idx: np.ndarray, clock: np.ndarray | None = None) -> None:
+        """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`. `clock`
+        (N,) [cycles] is each world's gait clock, which a `start_phase` waits on."""
+        changed = gait_idx != self.target
+        raw = None if clock is None else np.asarray(clock, np.float32)
+        ready = self.passed_start(None if raw is None else self.gait_clock(raw))
+        self.waiting = changed & ~ready & ~self._snap
+        new = np.flatnonzero((changed & ready) | self._snap)
         fo, fd, fg, fl, fs, fh = self._from
         if new.size:
             self.target[new] = gait_idx[new]
@@ -305,6 +338,8 @@ class GaitBlend:
         self.lift = (fh + (self.table_lift[g] - fh) * s).astype(np.float32)
         to_w = self.table_onehot[g]
         self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
+        if raw is not None:  # with the shift just set, so the next wait reads the new offsets' phase
+            self._clock = self.gait_clock(raw)
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:
         """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down

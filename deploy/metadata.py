@@ -147,8 +147,16 @@ def deploy_metadata(env, method: str, checkpoint: str, iteration: int) -> dict:
                 "next change or reset"
                 if cfg.action.gait_change_align
                 else ""
+            )
+            + (
+                "; a commanded change waits until (clock + c) mod 1, the phase of the gait the legs walk "
+                f"(c: its shift, 0 without one), next passes transition_phase = {cfg.action.gait_change_phase:g}, "
+                "and starts then"
+                if cfg.action.gait_change_phase is not None
+                else ""
             ),
             "transition_align": bool(cfg.action.gait_change_align),
+            "transition_phase": cfg.action.gait_change_phase,
             "mapping": {
                 "leg_of_joint": list(robot.leg_of_joint),
                 "joint_dirs": _floats(robot.joint_dirs),

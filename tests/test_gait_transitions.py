@@ -11,18 +11,26 @@ from leglab.core.env import VelocityEnv
 NAMES = gaits.GAIT_NAMES
 
 
-def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int = 256, align: bool = False):
+def _largest_steps(
+    a: str,
+    b: str,
+    cycles: float,
+    per_step: float = 0.04,
+    n: int = 256,
+    align: bool = False,
+    start_phase: float | None = None,
+):
     """The largest per-step change of any leg's lift (as a fraction of the amplitude) while walking `a`,
     across the change to `b`, and while walking `b`."""
     offsets, duty = gaits.gait_tables(NAMES)
     clock = np.random.default_rng(0).random(n).astype(np.float32)
     gait = np.full(n, NAMES.index(a))
-    blend = gaits.GaitBlend(offsets, duty, gait, cycles, align=align)
+    blend = gaits.GaitBlend(offsets, duty, gait, cycles, align=align, start_phase=start_phase)
     lifts = []
     for t in range(200):
         if t == 75:
             gait = np.full(n, NAMES.index(b))
-        blend.update(gait)
+        blend.update(gait, clock)
         lifts.append(
             gaits.swing_lift(gaits.leg_phases(clock, blend.offsets), blend.duty) * blend.gain[:, None]
         )
@@ -32,13 +40,14 @@ def _largest_steps(a: str, b: str, cycles: float, per_step: float = 0.04, n: int
     return d[:70].max(), d[74:130].max(), d[140:].max()
 
 
-@pytest.mark.parametrize("align", [False, True])
+@pytest.mark.parametrize(("align", "start_phase"), [(False, None), (True, None), (True, 0.0)])
 @pytest.mark.parametrize("a", NAMES)
-def test_no_leg_jumps_across_any_gait_change(a, align):
+def test_no_leg_jumps_across_any_gait_change(a, align, start_phase):
     for b in NAMES:
         if b == a:
             continue
-        before, across, after = _largest_steps(a, b, cycles=ActionCfg().gait_change_cycles, align=align)
+        cycles = ActionCfg().gait_change_cycles
+        before, across, after = _largest_steps(a, b, cycles, align=align, start_phase=start_phase)
         # one cycle: 1.13 × at worst (step → pace); half a cycle (`gait_change_cycles` 0.5): 1.25 ×
         assert across <= 1.2 * max(before, after), (a, b, before, across, after)
         # the same change made at once would jump a leg from stance to full lift
@@ -460,3 +469,56 @@ def test_a_biped_s_lift_moves_with_the_blend_from_a_low_walk_to_a_march():
     assert steps[49:160].max() <= 1.2 * steps[200:].max()  # no larger than the march's own steps
     assert jumps[49] > 1.5 * steps[200:].max()
     assert blend.lift == pytest.approx(np.full(n, lifts[b]))
+
+
+def test_a_change_waits_for_the_gait_s_phase_to_pass_its_start_and_a_reset_does_not():
+    offsets, duty = gaits.gait_tables(NAMES)
+    trot, pace, bound = NAMES.index("trot"), NAMES.index("pace"), NAMES.index("bound")
+    per_step = 0.05
+    clock = np.array([0.1, 0.6, 0.6], np.float32)  # the first world a tenth of a cycle past 0
+    blend = gaits.GaitBlend(offsets, duty, np.full(3, trot), 1.0, align=True, start_phase=0.0)
+    blend.update(np.full(3, trot), clock)
+    started = [None, None, None]
+    blend.snap(np.array([2]))  # the third world resets into pace: at once, with no wait
+    for t in range(40):
+        blend.update(np.full(3, pace), clock)
+        for k in range(3):
+            if started[k] is None and blend.target[k] == pace:
+                started[k] = (t, float(clock[k]))
+        if t == 0:
+            assert blend.waiting.tolist() == [True, True, False]
+        clock = np.mod(clock + per_step, 1.0).astype(np.float32)
+        blend.advance(np.full(3, per_step, np.float32))
+    # the first world waits 0.9 cycle (18 steps), the second 0.4 (8); each starts at phase 0 of trot
+    assert [s[0] for s in started] == [18, 8, 0]
+    assert started[0][1] == pytest.approx(0.0, abs=1e-5) and started[1][1] == pytest.approx(0.0, abs=1e-5)
+    assert not blend.waiting.any()
+    # the next change waits for the phase of the gait as the legs walk it now: the clock plus the shift
+    c = float(blend.shift[0])
+    assert c != 0.0  # trot → pace moves each leg a quarter cycle
+    clock = np.full(3, np.mod(0.2 - c, 1.0), np.float32)
+    blend.update(np.full(3, pace), clock)
+    t = 0
+    while blend.target[0] != bound:
+        clock = np.mod(clock + per_step, 1.0).astype(np.float32)
+        blend.advance(np.full(3, per_step, np.float32))
+        blend.update(np.full(3, bound), clock)
+        t += 1
+    assert t == 16 and np.mod(clock[0] + c, 1.0) == pytest.approx(0.0, abs=1e-5)  # 0.8 cycle: 0.2 → 1.0
+    # without a start phase a change starts at once, as before
+    plain = gaits.GaitBlend(offsets, duty, np.array([trot]), 1.0, align=True)
+    plain.update(np.array([pace]), np.array([0.3], np.float32))
+    assert plain.target[0] == pace and not plain.waiting.any()
+
+
+def test_runs_saved_before_the_start_phase_change_gaits_at_once_as_they_trained():
+    saved = EnvCfg(num_envs=2).to_dict()
+    assert EnvCfg().action.gait_change_phase == 0.0
+    del saved["action"]["gait_change_phase"]
+    assert EnvCfg.from_dict(saved).action.gait_change_phase is None
+    cfg = EnvCfg(num_envs=4, gait="trot")
+    cfg.commands.gaits = ("trot", "pace")
+    env = VelocityEnv(cfg)
+    assert env.blend.start_phase == 0.0
+    cfg.action.gait_change_phase = None
+    assert VelocityEnv(cfg).blend.start_phase is None
