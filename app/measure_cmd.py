@@ -29,6 +29,9 @@ class Eval:
     """also run the same worlds changing gait this often [s], through the run's gaits, and report
     switch_survival (and switch_vx_error, switch_contact_match, and switch_falls: how many worlds fell in
     each change, e.g. {"bound → pronk": 3}) beside the usual keys"""
+    gait_change_phase: float | None = None
+    """start gait changes at this phase of the gait [cycles, 0 ≤ P < 1] (ActionCfg.gait_change_phase)
+    instead of as the run trained (the JSON's gait_change_phase says which held)"""
     checkpoint: Path | None = None
     """one of the run's checkpoints (e.g. RUN/model_600.pt) instead of its latest: where a curve was"""
     json: bool = False
@@ -52,13 +55,15 @@ class Eval:
 
             have = ", ".join(p.name for p in list_checkpoints(self.run_dir)) or "none"
             raise CheckpointError(f"no checkpoint {self.checkpoint}; {self.run_dir} holds: {have}")
-        ck = self.checkpoint
-        res = evaluate(self.run_dir, self.command, self.seconds, self.num_envs, checkpoint=ck)
+        ck, phase = self.checkpoint, self.gait_change_phase
+        res = evaluate(
+            self.run_dir, self.command, self.seconds, self.num_envs, checkpoint=ck, gait_change_phase=phase
+        )
         keys = ["vx_error", "vy_error", "yaw_error", "vx_mean", "survival", "contact_match"]
         if self.gait_switch_every is not None:
             sw = evaluate(
                 self.run_dir, self.command, self.seconds, self.num_envs, checkpoint=ck,
-                switch_every=self.gait_switch_every,
+                switch_every=self.gait_switch_every, gait_change_phase=phase,
             )  # fmt: skip
             res |= {f"switch_{k}": sw[k] for k in ("survival", "vx_error", "contact_match")}
             res |= {k: sw[k] for k in ("switch_every_s", "switch_gaits")}

@@ -127,12 +127,12 @@ class ActionCfg:
     """a gait change also shifts all of the new gait's offsets by the one amount that moves the legs least
     (core.gaits.least_move_shift): bound → pronk moves each pair a quarter cycle instead of the hind pair half
     a cycle. Runs saved before it load with it off, as they trained"""
-    gait_change_phase: float | None = 0.0
-    """a commanded gait change waits until the world's gait clock next passes this phase [cycles], so every
-    change starts at the same point of the cycle (None: at once, wherever the clock is). Measured on two
-    five-gait policies that never trained with it, a change every 2 s: survival 0.44 → 0.98 and 0.98 → 1.00
-    at 0.0; at 0.25, 0.5 and 0.75 the first fell 0.03, 0.55 and 0.00 (reports/gaits/NOTES.md). Runs saved
-    before it load None, as they trained"""
+    gait_change_phase: float | None = None
+    """a commanded gait change waits until the world's gait phase ((clock + its aligned shift) mod 1) next
+    passes this phase [cycles], so every change starts at the same point of the cycle (None: at once,
+    wherever the clock is). Off for training: evaluated with it at 0.0 (`leglab eval --gait-change-phase 0`),
+    policies trained without it switched every 2 s at 0.44 → 1.00, 0.98 → 1.00, 0.86 → 0.02, 1.00 → 0.80;
+    two trained with it for their last 3.1 M steps 0.97 and 0.11 (reports/gaits/NOTES.md)"""
 
     start_fade: bool | None = None
     """after a reset, the feedforward (lift and stride) fades in from standing over `gait_change_cycles`
@@ -304,6 +304,9 @@ class EnvCfg:
         bad = {g: t for g, t in self.action.gait_periods.items() if not t > 0}
         if not self.action.period > 0 or bad:
             raise ValueError(f"gait periods must be positive [s], got {self.action.period} and {bad}")
+        p = self.action.gait_change_phase
+        if p is not None and not 0.0 <= p < 1.0:
+            raise ValueError(f"gait_change_phase must be in [0, 1) [cycles] or None, got {p}")
         if not self.action.gait_change_cycles > 0:
             raise ValueError(f"gait_change_cycles must be positive, got {self.action.gait_change_cycles}")
         g = self.commands.gait_changes_from_steps

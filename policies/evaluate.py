@@ -44,12 +44,19 @@ def fixed_command_env(
     seconds: float,
     seed: int = 12345,
     checkpoint: Path | None = None,
+    gait_change_phase: float | None = None,
 ) -> tuple[VelocityEnv, Policy, TensorDict]:
-    """Fresh worlds of a run's task, all held at one command, its latest policy, and the first observations."""
+    """Fresh worlds of a run's task, all held at one command, its latest policy, and the first observations.
+    `gait_change_phase` starts gait changes at that phase of the gait (`ActionCfg.gait_change_phase`) instead
+    of as the run trained."""
     if seconds <= 0:
         raise ValueError(f"the evaluation length must be positive [s], got {seconds}")
+    if gait_change_phase is not None and not 0.0 <= gait_change_phase < 1.0:
+        raise ValueError(f"--gait-change-phase must be in [0, 1) [cycles], got {gait_change_phase}")
     latest_checkpoint(run_dir)  # fail early, with a clear message, when there is none
     cfg = run_env_cfg(run_dir)
+    if gait_change_phase is not None:
+        cfg.action.gait_change_phase = gait_change_phase
     cfg.num_envs, cfg.seed = num_envs, seed
     cfg.episode_s = seconds + 1.0
     if command.gait is not None:
@@ -85,6 +92,7 @@ def evaluate(
     seed: int = 12345,
     checkpoint: Path | None = None,
     switch_every: float | None = None,
+    gait_change_phase: float | None = None,
 ) -> dict:
     """Run the latest checkpoint (or `checkpoint`); tracking is averaged over worlds still alive, after `warmup_s`.
 
@@ -99,7 +107,9 @@ def evaluate(
             raise ValueError(f"--gait-switch-every must be positive [s], got {switch_every}")
         cycle = switch_cycle(run_dir, command.gait)
         seconds = max(seconds, switch_every * len(cycle) + warmup_s)
-    env, policy, obs = fixed_command_env(run_dir, command, num_envs, seconds, seed, checkpoint)
+    env, policy, obs = fixed_command_env(
+        run_dir, command, num_envs, seconds, seed, checkpoint, gait_change_phase
+    )
     every = int(round(switch_every / env.dt)) if cycle else 0
     alive = np.ones(num_envs, bool)
     err = {"vx": [], "vy": [], "yaw": []}
@@ -165,6 +175,7 @@ def evaluate(
         "seconds": seconds,
         "num_envs": num_envs,
         "unstable_resets": int(env.unstable_count),
+        "gait_change_phase": env.cfg.action.gait_change_phase,
     } | (
         {"switch_every_s": switch_every, "switch_gaits": cycle, "falls_by_change": falls_by_change}
         if cycle

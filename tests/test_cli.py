@@ -203,6 +203,18 @@ def test_eval_with_gait_switches_reports_switch_survival_through_every_gait(tiny
     assert set(res["switch_falls"]) <= changes
     bad = run("eval", "--run-dir", str(tiny_run), "--gait-switch-every", "0")
     assert bad.returncode == 2 and "--gait-switch-every must be positive" in bad.stderr
+    assert res["gait_change_phase"] is None  # as the run trained
+    bad = run("eval", "--run-dir", str(tiny_run), "--gait-change-phase", "1.5")
+    assert bad.returncode == 2 and "--gait-change-phase must be in [0, 1)" in bad.stderr
+
+
+def test_eval_can_start_a_run_s_gait_changes_at_a_phase_it_did_not_train_with(tiny_run):
+    from leglab.policies.evaluate import EvalCommand, fixed_command_env
+
+    env, _, _ = fixed_command_env(tiny_run, EvalCommand(), 2, 1.0)
+    assert env.blend.start_phase is None
+    env, _, _ = fixed_command_env(tiny_run, EvalCommand(), 2, 1.0, gait_change_phase=0.5)
+    assert env.blend.start_phase == 0.5 and env.cfg.action.gait_change_phase == 0.5
 
 
 def test_bench_splits_an_iteration_into_rollout_and_update(capsys):

@@ -511,14 +511,14 @@ def test_a_change_waits_for_the_gait_s_phase_to_pass_its_start_and_a_reset_does_
     assert plain.target[0] == pace and not plain.waiting.any()
 
 
-def test_runs_saved_before_the_start_phase_change_gaits_at_once_as_they_trained():
-    saved = EnvCfg(num_envs=2).to_dict()
-    assert EnvCfg().action.gait_change_phase == 0.0
+def test_the_start_phase_is_saved_with_the_run_and_runs_saved_before_it_change_gaits_at_once():
+    cfg = EnvCfg(num_envs=4, gait="trot")
+    cfg.action.gait_change_phase = 0.25
+    saved = cfg.to_dict()
+    assert EnvCfg.from_dict(saved).action.gait_change_phase == 0.25
     del saved["action"]["gait_change_phase"]
     assert EnvCfg.from_dict(saved).action.gait_change_phase is None
-    cfg = EnvCfg(num_envs=4, gait="trot")
     cfg.commands.gaits = ("trot", "pace")
-    env = VelocityEnv(cfg)
-    assert env.blend.start_phase == 0.0
+    assert VelocityEnv(cfg).blend.start_phase == 0.25
     cfg.action.gait_change_phase = None
     assert VelocityEnv(cfg).blend.start_phase is None
