@@ -190,9 +190,10 @@ class GaitBlend:
     and leaves the front; trot ↔ pace ↔ bound likewise. The shift stays with the world (`shift`) until its
     next change or reset.
 
-    With `start_phase`, a commanded change waits until the world's gait clock next passes that phase [cycles]
-    (`update`'s `clock`), so every change starts at the same point of the cycle, wherever in it the command
-    came; a reset still takes its gait at once. The wait is under one cycle of the old gait.
+    With `start_phase`, a commanded change waits until the phase of the gait the world walks (`gait_clock`:
+    `update`'s `clock` plus the world's shift) next passes that phase [cycles], so every change starts at the
+    same point of the gait's cycle, wherever in it the command came; a reset still takes its gait at once.
+    The wait is under one cycle of the old gait.
     """
 
     def __init__(
@@ -226,11 +227,11 @@ class GaitBlend:
         self.align = align
         """a change shifts the new gait's offsets by the common amount that moves the legs least"""
         self.start_phase = None if start_phase is None else float(start_phase) % 1.0
-        """the clock's phase [cycles] at which a commanded change starts (None: at once)"""
+        """the gait's phase [cycles] at which a commanded change starts (None: at once)"""
         self._clock: np.ndarray | None = None
-        """the clock `update` saw last, to tell when it passed `start_phase`"""
+        """the gait's phase `update` saw last, to tell when it passed `start_phase`"""
         self.waiting = np.zeros(len(gait_idx), bool)
-        """(N,) worlds whose commanded gait waits for the clock to pass `start_phase`"""
+        """(N,) worlds whose commanded gait waits for the gait's phase to pass `start_phase`"""
         self.target = gait_idx.copy()
         self.shift = np.zeros(len(gait_idx), np.float32)
         """(N,) the common shift [cycles] of each world's offsets from its gait's (0 without `align`)"""
@@ -275,8 +276,8 @@ class GaitBlend:
         return np.mod(clock + self.shift, 1.0).astype(np.float32)
 
     def passed_start(self, clock: np.ndarray | None) -> np.ndarray:
-        """(N,) worlds whose clock passed `start_phase` since the last `update` (all of them without a
-        start phase, none before the first clock is seen)."""
+        """(N,) worlds whose gait phase `clock` passed `start_phase` since the last `update` (all of them
+        without a start phase, none before the first clock is seen)."""
         n = len(self.target)
         if self.start_phase is None:
             return np.ones(n, bool)
