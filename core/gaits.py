@@ -229,9 +229,8 @@ class GaitBlend:
         self.start_phase = None if start_phase is None else float(start_phase) % 1.0
         """the gait's phase [cycles] at which a commanded change starts (None: at once)"""
         self._clock: np.ndarray | None = None
-        """the gait's phase `update` saw last, to tell when it passed `start_phase`"""
-        self.waiting = np.zeros(len(gait_idx), bool)
-        """(N,) worlds whose commanded gait waits for the gait's phase to pass `start_phase`"""
+        """the gait's phase `update` saw last, to tell when it passed `start_phase` (kept only with one); a
+        world whose commanded gait differs from `target` after `update` is waiting for it"""
         self.target = gait_idx.copy()
         self.shift = np.zeros(len(gait_idx), np.float32)
         """(N,) the common shift [cycles] of each world's offsets from its gait's (0 without `align`)"""
@@ -276,25 +275,21 @@ class GaitBlend:
         return np.mod(clock + self.shift, 1.0).astype(np.float32)
 
     def passed_start(self, clock: np.ndarray | None) -> np.ndarray:
-        """(N,) worlds whose gait phase `clock` passed `start_phase` since the last `update` (all of them
-        without a start phase, none before the first clock is seen)."""
+        """(N,) worlds whose gait phase passed `start_phase` since the last `update`, at `clock` (N,) (all of
+        them without a start phase, none before the first clock is seen)."""
         n = len(self.target)
         if self.start_phase is None:
             return np.ones(n, bool)
         if clock is None or self._clock is None:
             return np.zeros(n, bool)
-        c0, c1, p = self._clock, clock, self.start_phase
+        c0, c1, p = self._clock, self.gait_clock(clock), self.start_phase
         # the half-open interval (c0, c1] of the cycle, the way round it the clock went
         return np.where(c1 >= c0, (c0 < p) & (p <= c1), (p > c0) | (p <= c1))
 
     def update(self, gait_idx: np.ndarray, clock: np.ndarray | None = None) -> None:
         """Follow the commanded gait per world; call before reading `offsets`, `duty` and `gain`. `clock`
         (N,) [cycles] is each world's gait clock, which a `start_phase` waits on."""
-        changed = gait_idx != self.target
-        raw = None if clock is None else np.asarray(clock, np.float32)
-        ready = self.passed_start(None if raw is None else self.gait_clock(raw))
-        self.waiting = changed & ~ready & ~self._snap
-        new = np.flatnonzero((changed & ready) | self._snap)
+        new = np.flatnonzero(((gait_idx != self.target) & self.passed_start(clock)) | self._snap)
         fo, fd, fg, fl, fs, fh = self._from
         if new.size:
             self.target[new] = gait_idx[new]
@@ -339,8 +334,10 @@ class GaitBlend:
         self.lift = (fh + (self.table_lift[g] - fh) * s).astype(np.float32)
         to_w = self.table_onehot[g]
         self.weights = (self._from_weights + (to_w - self._from_weights) * s[:, None]).astype(np.float32)
-        if raw is not None:  # with the shift just set, so the next wait reads the new offsets' phase
-            self._clock = self.gait_clock(raw)
+        if self.start_phase is not None and clock is not None:
+            self._clock = self.gait_clock(
+                clock
+            )  # with the shift just set: the next wait reads the new offsets
 
     def desired_contact(self, phase: np.ndarray) -> np.ndarray:
         """(N, legs) feet on the ground by schedule; a gait fading to or from standing keeps them all down

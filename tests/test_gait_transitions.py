@@ -486,13 +486,13 @@ def test_a_change_waits_for_the_gait_s_phase_to_pass_its_start_and_a_reset_does_
             if started[k] is None and blend.target[k] == pace:
                 started[k] = (t, float(clock[k]))
         if t == 0:
-            assert blend.waiting.tolist() == [True, True, False]
+            assert (blend.target != pace).tolist() == [True, True, False]  # two wait, the reset does not
         clock = np.mod(clock + per_step, 1.0).astype(np.float32)
         blend.advance(np.full(3, per_step, np.float32))
     # the first world waits 0.9 cycle (18 steps), the second 0.4 (8); each starts at phase 0 of trot
     assert [s[0] for s in started] == [18, 8, 0]
     assert started[0][1] == pytest.approx(0.0, abs=1e-5) and started[1][1] == pytest.approx(0.0, abs=1e-5)
-    assert not blend.waiting.any()
+    assert (blend.target == pace).all()
     # the next change waits for the phase of the gait as the legs walk it now: the clock plus the shift
     c = float(blend.shift[0])
     assert c != 0.0  # trot → pace moves each leg a quarter cycle
@@ -508,7 +508,7 @@ def test_a_change_waits_for_the_gait_s_phase_to_pass_its_start_and_a_reset_does_
     # without a start phase a change starts at once, as before
     plain = gaits.GaitBlend(offsets, duty, np.array([trot]), 1.0, align=True)
     plain.update(np.array([pace]), np.array([0.3], np.float32))
-    assert plain.target[0] == pace and not plain.waiting.any()
+    assert plain.target[0] == pace
 
 
 def test_the_start_phase_is_saved_with_the_run_and_runs_saved_before_it_change_gaits_at_once():
